@@ -1,0 +1,32 @@
+# Project-wide compile settings. Project targets link gaitd_warnings; third-party code does not.
+add_library(gaitd_warnings INTERFACE)
+target_compile_options(gaitd_warnings INTERFACE -Wall -Wextra -Werror -Wno-error=deprecated-declarations)
+# Every project target includes from the repository root: "core/estimate/estimators.hpp".
+add_library(gaitd_includes INTERFACE)
+target_include_directories(gaitd_includes INTERFACE ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
+target_link_libraries(gaitd_warnings INTERFACE gaitd_includes)
+
+if(GAITD_SANITIZE STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+elseif(GAITD_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(NOT GAITD_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "GAITD_SANITIZE must be empty, address or thread (got '${GAITD_SANITIZE}')")
+endif()
+
+configure_file(${PROJECT_SOURCE_DIR}/cmake/version.hpp.in ${PROJECT_BINARY_DIR}/generated/gaitd_version.hpp @ONLY)
+
+# gaitd_test(NAME SOURCES ... LIBS ... LABELS ...): one GoogleTest executable registered with CTest.
+function(gaitd_test name)
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE gaitd_warnings GTest::gtest_main GTest::gmock ${T_LIBS})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT} SKIP_RETURN_CODE 77
+                       ENVIRONMENT "GAITD_SOURCE_DIR=${PROJECT_SOURCE_DIR};GAITD_BINARY_DIR=${PROJECT_BINARY_DIR}")
+endfunction()

@@ -1,0 +1,18 @@
+# All dependencies are Debian 12 packages; scripts/setup installs them.
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)               # header-only parts: asio, lockfree, crc
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+pkg_check_modules(libserialport REQUIRED IMPORTED_TARGET libserialport)
+pkg_check_modules(libusb REQUIRED IMPORTED_TARGET libusb-1.0)
+pkg_check_modules(libsystemd REQUIRED IMPORTED_TARGET libsystemd)
+if(GAITD_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+if(GAITD_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()

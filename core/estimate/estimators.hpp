@@ -1,0 +1,47 @@
+#pragma once
+// The displacement estimators of METHODS.md behind one interface. Each runs per axis on 3-D
+// motion acceleration (global frame, gravity removed), from rest (v[0] = d[0] = 0).
+// No heap allocation after the Workspace is sized: the pipeline calls this on its hot path.
+#include <array>
+#include <span>
+#include <vector>
+
+#include "core/estimate/method.hpp"
+#include "core/expected.hpp"
+#include "core/types.hpp"
+
+namespace gaitd::core {
+
+struct EstimatorParams {
+  double fs = 0.0;              // Hz
+  std::size_t rest_window = 1;  // n: samples averaged at each end (DDI; OFI padding level), ≥ 1
+  double ofi_fc = 0.05;         // Hz, OFI high-pass cut-off (from the calibration search)
+  double ofi_close = 0.1;       // blend when |vd(T)| ≤ close·max|vd|
+  double ofi_beta = 0.1;        // arctangent blend steepness
+};
+
+struct EstimateResult {
+  Vec3 displacement = Vec3::Zero();        // D per axis, m
+  std::array<bool, 3> ofi_blended{};       // OFI: blend branch taken, per axis
+  bool finite = true;                      // false: input or output not finite (never publish)
+};
+
+// Scratch memory for all methods, sized for the longest segment. Reused across calls.
+class EstimatorWorkspace {
+ public:
+  explicit EstimatorWorkspace(std::size_t max_samples = 0) { reserve(max_samples); }
+  void reserve(std::size_t max_samples);  // allocates; call off the hot path
+  std::size_t capacity() const { return capacity_; }
+
+  // Buffers are public to the estimator implementation only; treat as opaque.
+  std::size_t capacity_ = 0;
+  std::vector<double> buf_;
+};
+
+// Errors: kInvalidArgument for N < 2, fs ≤ 0, rest_window < 1 or > N, N > workspace capacity,
+// or OFI fc outside (0, fs/2). Non-finite inputs give a result with finite = false.
+// If profile is non-empty (size N), it receives the displacement profile d[k] per axis.
+Expected<EstimateResult> estimate(Method method, std::span<const Vec3> acc, const EstimatorParams& params,
+                                  EstimatorWorkspace& workspace, std::span<Vec3> profile = {});
+
+}  // namespace gaitd::core

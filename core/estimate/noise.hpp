@@ -1,0 +1,40 @@
+#pragma once
+// Predicted noise error of every method (METHODS.md "Predicted noise error"): each estimator is
+// linear in the acceleration once its data-dependent choices are fixed, D = Σ c[k]·a[k]; for noise
+// with autocorrelation r[j] = σ²·φ^|j| the 1-σ error is sqrt(cᵀRc).
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "core/estimate/estimators.hpp"
+
+namespace gaitd::core {
+
+// The weights c (size N) of `method` for one axis, by the adjoint of the estimator (O(N)).
+// ofi_blended selects the OFI branch.
+Expected<void> method_weights(Method method, std::size_t n, const EstimatorParams& params, bool ofi_blended,
+                              std::span<double> c);
+
+// sqrt(cᵀRc) for r[j] = σ²·φ^|j|, in O(N).
+double predicted_noise(std::span<const double> c, double sigma, double phi);
+
+// Noise of a global-axis component g = Σ_l w_l·n_l of independent sensor-axis noises
+// (w = row of the sensor→global rotation): sqrt(Σ_l w_l²·σ_l²·cᵀR(φ_l)c).
+double predicted_noise_rotated(std::span<const double> c, const Vec3& weights, const Vec3& sigma, const Vec3& phi);
+
+// Caches weights per (method, N, parameters, branch). Bounded: least recently used entries are
+// evicted beyond `max_entries`. Lookups of a cached key do not allocate.
+class NoiseWeightCache {
+ public:
+  explicit NoiseWeightCache(std::size_t max_entries = 256);
+  Expected<std::span<const double>> weights(Method method, std::size_t n, const EstimatorParams& params,
+                                            bool ofi_blended);
+
+ private:
+  struct Entry;
+  std::vector<Entry> entries_;
+  std::size_t max_entries_;
+  std::uint64_t tick_ = 0;
+};
+
+}  // namespace gaitd::core

@@ -1,0 +1,37 @@
+#pragma once
+// One [[device]] table of the configuration (DESIGN.md §7), and the options a raw stream needs
+// because it carries no handshake (DESIGN.md §4).
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/sensor.hpp"
+
+namespace gaitd::drivers {
+
+struct DeviceConfig {
+  std::string driver;               // "xsens-mti" | "shimmer3"
+  std::string port = "auto";        // path | "auto" | "usb:VID:PID[:SERIAL]" | "emulate:SCENARIO[,key=value…]"
+  std::string name;                 // optional label; default: the device id
+  double rate_hz = 0.0;             // 0 = driver default (Xsens 100 Hz legacy / 400 Hz MTData2, Shimmer3 512 Hz)
+  std::vector<std::string> sensors; // empty = driver default (Xsens: acc, gyr, mag; Shimmer3: accel_ln, accel_wr, mag)
+  double wr_range_g = 8.0;          // Shimmer3 wide-range accelerometer range: 2, 4, 8, 16
+  std::uint32_t baud = 0;           // 0 = detect (Xsens) / 115200
+  std::string output = "auto";      // Xsens: "auto" | "mtdata2" | "legacy"
+};
+
+// Hints for decoding a raw byte stream without a handshake (`gaitctl decode`, `analyze --driver`).
+struct SessionOptions {
+  // Shimmer3: the inquiry response as the device sent it (with or without the leading FF ack).
+  std::vector<std::uint8_t> shimmer_inquiry;
+  std::string shimmer_imu = "lsm303dlhc";      // "lsm303dlhc" | "lsm303ahtr"
+  std::optional<int> shimmer_timestamp_bytes;  // 2 or 3; default from firmware responses, else 3
+  // Xsens legacy MTData: output mode / settings when no Configuration message heads the stream.
+  std::optional<std::uint16_t> xsens_output_mode;
+  std::optional<std::uint32_t> xsens_output_settings;
+  // Calibration overrides (JSON file contents parsed by the caller), applied to every stream.
+  std::optional<core::IntrinsicCalibration> accel_calibration;
+};
+
+}  // namespace gaitd::drivers

@@ -1,0 +1,51 @@
+#pragma once
+// A first-class software device (STYLE.md rule 3): it behaves like the firmware (command handling,
+// acks and their timing, wake-up, unsolicited status) and streams samples from the core simulator.
+// Pure: bytes and time in, bytes out. EmulatorHost (drivers/emulator_host.hpp) runs one on the
+// master side of a pty with a real clock; tests drive one in memory with a ManualClock.
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace gaitd::drivers {
+
+// Faults injected on request (tests, demos). Probabilities are per frame unless stated.
+struct FaultConfig {
+  double drop_probability = 0.0;      // drop a whole data frame
+  double bit_flip_rate = 0.0;         // per transmitted bit
+  double truncate_probability = 0.0;  // send only a prefix of a frame
+  double stall_at_s = -1.0;           // stop sending at this device time (≥ 0 enables) …
+  double stall_for_s = 0.0;           // … for this long
+  double disconnect_at_s = -1.0;      // the device vanishes at this time (≥ 0 enables) …
+  double reconnect_after_s = -1.0;    // … and returns after this long (< 0: never)
+  std::uint64_t seed = 1;
+};
+
+struct EmulatorConfig {
+  std::string model;            // family-specific: "mti-100", "mti-legacy", "shimmer3-ls-0.16.9", …
+  std::string scenario = "paper";  // core simulator scenario (core/sim/scenario.hpp)
+  double rate_hz = 0.0;         // 0 = model default; the host may change it by command
+  std::uint64_t seed = 1;
+  bool repeat = true;           // loop the scenario forever
+  std::string serial;           // device id / serial shown to the host ("" = derived from seed)
+  FaultConfig faults;
+};
+
+class Emulator {
+ public:
+  virtual ~Emulator() = default;
+  // Bytes the host wrote, received at now_ns.
+  virtual void on_host_bytes(std::span<const std::uint8_t> bytes, std::int64_t now_ns) = 0;
+  // Append to `out` everything the device sends up to now_ns.
+  virtual void advance(std::int64_t now_ns, std::vector<std::uint8_t>& out) = 0;
+  // The earliest time at which advance() would produce bytes (INT64_MAX when idle).
+  virtual std::int64_t next_event_ns() const = 0;
+  // False while a disconnect fault is active: the host closes the link.
+  virtual bool connected(std::int64_t now_ns) const = 0;
+};
+
+inline constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
+
+}  // namespace gaitd::drivers

@@ -1,0 +1,23 @@
+#include "drivers/registry.hpp"
+
+#include <array>
+
+namespace gaitd::drivers {
+
+// One line per device family (each defines its factory in its own folder).
+// extern const DriverFactory kXsensMtiFactory;
+// extern const DriverFactory kShimmer3Factory;
+
+namespace {
+constexpr std::array<const DriverFactory*, 0> kFactories = {};
+}  // namespace
+
+std::span<const DriverFactory* const> driver_factories() { return kFactories; }
+
+const DriverFactory* find_driver(std::string_view name) {
+  for (const DriverFactory* factory : kFactories)
+    if (factory->name == name) return factory;
+  return nullptr;
+}
+
+}  // namespace gaitd::drivers

@@ -1,0 +1,30 @@
+#pragma once
+// The driver registry: one entry per device family, listed explicitly in registry.cpp (a
+// self-registering static library registers nothing; STYLE.md). A new family adds its folder and
+// one line there.
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string_view>
+
+#include "core/clock.hpp"
+#include "drivers/device_config.hpp"
+#include "drivers/driver.hpp"
+#include "drivers/emulator.hpp"
+#include "drivers/session.hpp"
+
+namespace gaitd::drivers {
+
+struct DriverFactory {
+  std::string_view name;  // "xsens-mti", "shimmer3"
+  std::unique_ptr<Session> (*make_session)(SessionSink& sink, const SessionOptions& options);
+  std::unique_ptr<Driver> (*make_driver)(const DeviceConfig& config, SessionSink& sink, const core::Clock& clock);
+  std::unique_ptr<Emulator> (*make_emulator)(const EmulatorConfig& config);
+  // True if a USB device with this VID:PID is one of ours (auto-detection, udev rules).
+  bool (*claims_usb)(std::uint16_t vid, std::uint16_t pid);
+};
+
+std::span<const DriverFactory* const> driver_factories();
+const DriverFactory* find_driver(std::string_view name);
+
+}  // namespace gaitd::drivers
