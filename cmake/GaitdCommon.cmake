@@ -30,3 +30,15 @@ function(gaitd_test name)
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT} SKIP_RETURN_CODE 77
                        ENVIRONMENT "GAITD_SOURCE_DIR=${PROJECT_SOURCE_DIR};GAITD_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endfunction()
+
+# Adds every immediate subdirectory that has a CMakeLists.txt, so areas register themselves
+# without a shared list to edit.
+function(gaitd_add_subdirectories)
+  file(GLOB children LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
+  list(SORT children)
+  foreach(child ${children})
+    if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${child} AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt)
+      add_subdirectory(${child})
+    endif()
+  endforeach()
+endfunction()

@@ -1,0 +1,10 @@
+# Google Benchmark programs: one per bench_*.cpp. Results go to docs/PERFORMANCE.md.
+if(NOT GAITD_BUILD_BENCH)
+  return()
+endif()
+file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(src ${bench_sources})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE gaitd_warnings benchmark::benchmark_main gaitd_core gaitd_drivers gaitd_proto)
+endforeach()

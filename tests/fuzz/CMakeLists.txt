@@ -1,0 +1,13 @@
+# libFuzzer targets (clang-14, preset `fuzz`): one per fuzz_*.cpp, seed corpus in corpus/<name>/.
+# Every crash a fuzzer finds becomes a regression input under regressions/<name>/, replayed by the
+# `fuzz_regressions` test in every build (the same entry points are linked into a GoogleTest driver).
+file(GLOB fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
+if(GAITD_BUILD_FUZZ)
+  foreach(src ${fuzz_sources})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(${name} PRIVATE gaitd_warnings gaitd_core gaitd_drivers gaitd_proto)
+  endforeach()
+endif()
