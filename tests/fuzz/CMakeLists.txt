@@ -11,3 +11,13 @@ if(GAITD_BUILD_FUZZ)
     target_link_libraries(${name} PRIVATE gaitd_warnings gaitd_core gaitd_drivers gaitd_proto)
   endforeach()
 endif()
+
+# In every build: replay corpus + regressions through each target (label unit).
+foreach(src ${fuzz_sources})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name}_replay ${src} replay_main.cpp)
+  target_link_libraries(${name}_replay PRIVATE gaitd_warnings gaitd_core gaitd_drivers gaitd_proto)
+  add_test(NAME ${name}_replay COMMAND ${name}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name}
+                                                      ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+  set_tests_properties(${name}_replay PROPERTIES LABELS "unit;fuzz")
+endforeach()
