@@ -2,6 +2,7 @@
 // POSIX termios transport: any tty path (serial ports, /dev/rfcommN, pty slaves) opened raw, 8N1,
 // with poll()-based timeouts. Also creates pseudo-terminal pairs for emulators and tests
 // (libserialport cannot open ptys; STYLE.md).
+#include <memory>
 #include <string>
 
 #include "drivers/transport/transport.hpp"
@@ -24,6 +25,8 @@ class PtyTransport final : public Transport {
   void flush_input() override;
   std::string describe() const override { return name_; }
   int fd() const { return fd_; }
+  // Writes what the kernel takes now without waiting (0 when the peer's buffer is full).
+  Expected<std::size_t> write_some(std::span<const std::uint8_t> bytes);
 
  private:
   int fd_ = -1;
@@ -34,9 +37,11 @@ class PtyTransport final : public Transport {
 struct PtyPair {
   std::unique_ptr<PtyTransport> master;
   std::string slave_path;
+  // Keeps the slave open so the master does not read EIO while no driver has the port open. Never
+  // read from it. Destroy master and keepalive together to make the device vanish.
+  std::unique_ptr<PtyTransport> slave_keepalive;
 };
-// Creates a raw pty pair. The slave is kept open by a hidden descriptor so the master does not see
-// EIO while no driver has the slave open; close_slave_keepalive() drops it (device "vanishes").
+// Creates a raw (8N1, no echo, no line editing) pty pair.
 Expected<PtyPair> open_pty_pair();
 
 }  // namespace gaitd::drivers

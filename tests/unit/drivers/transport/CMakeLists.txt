@@ -1,0 +1,2 @@
+gaitd_test(test_transport_basic SOURCES test_memory_pty.cpp test_emulator_host.cpp LIBS gaitd_drivers
+           LABELS "unit;concurrency")
