@@ -27,6 +27,9 @@ double predicted_noise_rotated(std::span<const double> c, const Vec3& weights, c
 class NoiseWeightCache {
  public:
   explicit NoiseWeightCache(std::size_t max_entries = 256);
+  ~NoiseWeightCache();
+  NoiseWeightCache(NoiseWeightCache&&) noexcept;
+  NoiseWeightCache& operator=(NoiseWeightCache&&) noexcept;
   Expected<std::span<const double>> weights(Method method, std::size_t n, const EstimatorParams& params,
                                             bool ofi_blended);
 

@@ -1,0 +1,229 @@
+#include "core/pipeline/engine.hpp"
+
+namespace gaitd::core {
+
+struct PipelineEngine::Slot {
+  std::unique_ptr<StreamInput> input;
+  std::unique_ptr<StreamPipeline> pipeline;
+  // Mirrors of the pipeline's counters, refreshed after each batch, readable from any thread.
+  std::atomic<std::uint64_t> samples{0}, rejected{0}, lost{0}, segments{0}, discarded{0}, calibrations{0},
+      refusals{0};
+  bool removed = false;  // pipeline thread only
+};
+
+struct PipelineEngine::Control {
+  enum class Kind : std::uint8_t { kAdd, kRemove, kDecimation } kind = Kind::kAdd;
+  StreamId id = 0;
+  std::uint32_t decimation = 0;
+};
+
+namespace {
+// Publishes into the output ring; a full ring drops and counts (STATS shows it; never silent).
+class RingSink final : public EventSink {
+ public:
+  RingSink(boost::lockfree::spsc_queue<PipelineEvent>& ring, std::atomic<std::uint64_t>& events,
+           std::atomic<std::uint64_t>& dropped)
+      : ring_(ring), events_(events), dropped_(dropped) {}
+  void emit(const PipelineEvent& event) override {
+    if (ring_.push(event)) {
+      events_.fetch_add(1, std::memory_order_relaxed);
+      published_ = true;
+    } else {
+      dropped_.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+  bool take_published() { return std::exchange(published_, false); }
+
+ private:
+  boost::lockfree::spsc_queue<PipelineEvent>& ring_;
+  std::atomic<std::uint64_t>& events_;
+  std::atomic<std::uint64_t>& dropped_;
+  bool published_ = false;
+};
+
+constexpr std::size_t kBatch = 256;
+}  // namespace
+
+bool StreamInput::push(const StreamItem& item) {
+  if (!ring_.push(item)) {
+    dropped_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  engine_.wake();
+  return true;
+}
+
+bool StreamInput::push_sample(const RawSample& sample) {
+  StreamItem item;
+  item.sample = sample;
+  item.sample.stream = id_;
+  return push(item);
+}
+
+bool StreamInput::push_command(const StreamCommand& command) {
+  StreamItem item;
+  item.is_command = true;
+  item.command = command;
+  return push(item);
+}
+
+PipelineEngine::PipelineEngine(PipelineConfig config, Options options)
+    : config_(std::move(config)), options_(options), output_(options.output_capacity) {
+  active_.reserve(kMaxStreams);
+  for (auto& slot : slots_) slot.store(nullptr);
+}
+
+PipelineEngine::~PipelineEngine() { stop(); }
+
+void PipelineEngine::set_output_callback(std::function<void()> callback) { on_output_ = std::move(callback); }
+
+void PipelineEngine::start() {
+  if (thread_.joinable()) return;
+  stop_.store(false);
+  thread_ = std::thread([this] { run(); });
+}
+
+void PipelineEngine::stop() {
+  if (!thread_.joinable()) return;
+  stop_.store(true);
+  work_seq_.fetch_add(1);
+  work_seq_.notify_one();
+  thread_.join();
+}
+
+void PipelineEngine::wake() {
+  // Dekker-style handshake with run(): the producer's push is ordered before its read of sleeping_,
+  // the consumer's write of sleeping_ before its re-check of the rings, so one of them sees the other.
+  std::atomic_thread_fence(std::memory_order_seq_cst);
+  if (sleeping_.load(std::memory_order_relaxed)) {
+    work_seq_.fetch_add(1, std::memory_order_release);
+    work_seq_.notify_one();
+  }
+}
+
+Expected<StreamInput*> PipelineEngine::add_stream(const StreamInfo& info) {
+  std::lock_guard lock(control_mutex_);
+  if (next_id_ >= kMaxStreams) return make_error(Errc::kOutOfRange, "too many streams (max 256)");
+  const StreamId id = next_id_;
+  auto pipeline = StreamPipeline::create(id, info, config_);
+  if (!pipeline) return pipeline.error();
+  auto slot = std::make_unique<Slot>();
+  slot->input.reset(new StreamInput(*this, id, options_.ring_capacity));
+  slot->pipeline = std::move(*pipeline);
+  StreamInput* input = slot->input.get();
+  slots_[id].store(slot.get(), std::memory_order_release);
+  owned_.push_back(std::move(slot));
+  ++next_id_;
+  controls_.push_back(Control{Control::Kind::kAdd, id, 0});
+  control_pending_.store(true, std::memory_order_release);
+  wake();
+  return input;
+}
+
+void PipelineEngine::remove_stream(StreamId id) {
+  std::lock_guard lock(control_mutex_);
+  controls_.push_back(Control{Control::Kind::kRemove, id, 0});
+  control_pending_.store(true, std::memory_order_release);
+  wake();
+}
+
+void PipelineEngine::set_sample_decimation(StreamId id, std::uint32_t decimation) {
+  std::lock_guard lock(control_mutex_);
+  controls_.push_back(Control{Control::Kind::kDecimation, id, decimation});
+  control_pending_.store(true, std::memory_order_release);
+  wake();
+}
+
+void PipelineEngine::apply_controls() {
+  std::vector<Control> controls;
+  {
+    std::lock_guard lock(control_mutex_);
+    controls.swap(controls_);
+    control_pending_.store(false, std::memory_order_release);
+  }
+  for (const Control& c : controls) {
+    Slot* slot = c.id < kMaxStreams ? slots_[c.id].load(std::memory_order_acquire) : nullptr;
+    if (slot == nullptr) continue;
+    switch (c.kind) {
+      case Control::Kind::kAdd:
+        active_.push_back(slot);
+        break;
+      case Control::Kind::kRemove:
+        // Samples already queued are still processed (drain_once); the slot stops being served after.
+        slot->removed = true;
+        break;
+      case Control::Kind::kDecimation:
+        slot->pipeline->set_sample_decimation(c.decimation);
+        break;
+    }
+  }
+}
+
+bool PipelineEngine::drain_once() {
+  RingSink sink(output_, events_, dropped_events_);
+  bool any = false;
+  StreamItem item;
+  for (Slot* slot : active_) {
+    std::size_t n = 0;
+    while (n < kBatch && slot->input->ring_.pop(item)) {
+      slot->pipeline->process(item, sink);
+      ++n;
+    }
+    if (n == 0) continue;
+    any = true;
+    items_.fetch_add(n, std::memory_order_relaxed);
+    const StreamCounters& c = slot->pipeline->counters();
+    slot->samples.store(c.samples, std::memory_order_relaxed);
+    slot->rejected.store(c.rejected, std::memory_order_relaxed);
+    slot->lost.store(c.lost, std::memory_order_relaxed);
+    slot->segments.store(c.segments, std::memory_order_relaxed);
+    slot->discarded.store(c.discarded, std::memory_order_relaxed);
+    slot->calibrations.store(c.calibrations, std::memory_order_relaxed);
+    slot->refusals.store(c.calibration_refusals, std::memory_order_relaxed);
+  }
+  std::erase_if(active_, [](Slot* s) { return s->removed && s->input->ring_.read_available() == 0; });
+  if (sink.take_published() && on_output_) on_output_();
+  return any;
+}
+
+void PipelineEngine::run() {
+  while (true) {
+    if (control_pending_.load(std::memory_order_acquire)) apply_controls();
+    if (drain_once()) continue;
+    if (stop_.load()) break;
+    const std::uint32_t seq = work_seq_.load(std::memory_order_acquire);
+    sleeping_.store(true, std::memory_order_relaxed);
+    std::atomic_thread_fence(std::memory_order_seq_cst);
+    bool work = control_pending_.load(std::memory_order_relaxed) || stop_.load();
+    for (Slot* slot : active_) work = work || slot->input->ring_.read_available() > 0;
+    if (!work) {
+      work_seq_.wait(seq, std::memory_order_acquire);
+      wakeups_.fetch_add(1, std::memory_order_relaxed);
+    }
+    sleeping_.store(false, std::memory_order_relaxed);
+  }
+  // Final drain so nothing queued before stop() is lost.
+  if (control_pending_.load()) apply_controls();
+  while (drain_once()) {
+  }
+}
+
+EngineCounters PipelineEngine::counters() const {
+  return EngineCounters{items_.load(), events_.load(), dropped_events_.load(), wakeups_.load()};
+}
+
+StreamCounters PipelineEngine::stream_counters(StreamId id) const {
+  StreamCounters c;
+  const Slot* slot = id < kMaxStreams ? slots_[id].load(std::memory_order_acquire) : nullptr;
+  if (slot == nullptr) return c;
+  c.samples = slot->samples.load();
+  c.rejected = slot->rejected.load();
+  c.lost = slot->lost.load();
+  c.segments = slot->segments.load();
+  c.discarded = slot->discarded.load();
+  c.calibrations = slot->calibrations.load();
+  c.calibration_refusals = slot->refusals.load();
+  return c;
+}
+
+}  // namespace gaitd::core

@@ -1,0 +1,108 @@
+#pragma once
+// The pipeline engine: one thread runs every stream's StreamPipeline, fed by one bounded
+// single-producer/single-consumer ring per stream (the stream's device thread is the producer),
+// and publishes events into one bounded SPSC ring read by the server thread. The hot path takes no
+// lock and allocates nothing; the thread sleeps on an atomic (futex) when there is no work, never
+// spins. Adding/removing streams and changing SAMPLE output go through a small locked control
+// queue that the pipeline thread looks at only when a flag says it is non-empty.
+#include <array>
+#include <atomic>
+#include <boost/lockfree/spsc_queue.hpp>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "core/pipeline/stream_pipeline.hpp"
+
+namespace gaitd::core {
+
+struct EngineCounters {
+  std::uint64_t items = 0;            // items processed
+  std::uint64_t events = 0;           // events published
+  std::uint64_t dropped_events = 0;   // events lost because the output ring was full (never silent: counted)
+  std::uint64_t wakeups = 0;
+};
+
+class PipelineEngine;
+
+// Producer handle of one stream. Used by exactly one thread (the stream's device thread).
+class StreamInput {
+ public:
+  StreamId id() const { return id_; }
+  // Non-blocking. False when the ring is full: the item is dropped and counted.
+  bool push_sample(const RawSample& sample);
+  bool push_command(const StreamCommand& command);
+  std::uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
+
+ private:
+  friend class PipelineEngine;
+  StreamInput(PipelineEngine& engine, StreamId id, std::size_t capacity) : engine_(engine), id_(id), ring_(capacity) {}
+  bool push(const StreamItem& item);
+  PipelineEngine& engine_;
+  StreamId id_;
+  boost::lockfree::spsc_queue<StreamItem> ring_;
+  std::atomic<std::uint64_t> dropped_{0};
+};
+
+class PipelineEngine {
+ public:
+  struct Options {
+    std::size_t ring_capacity = 8192;    // items per stream (16 s at 512 Hz)
+    std::size_t output_capacity = 8192;  // events
+  };
+  PipelineEngine(PipelineConfig config, Options options);
+  explicit PipelineEngine(PipelineConfig config) : PipelineEngine(std::move(config), Options{}) {}
+  ~PipelineEngine();
+  PipelineEngine(const PipelineEngine&) = delete;
+  PipelineEngine& operator=(const PipelineEngine&) = delete;
+
+  // Called on the pipeline thread after it published events (coalesced: once per batch). The daemon
+  // uses it to wake the server (eventfd); must not block.
+  void set_output_callback(std::function<void()> callback);
+  void start();
+  void stop();  // drains what is queued, then joins
+
+  // Thread-safe. The returned handle stays valid until remove_stream (or the engine dies).
+  Expected<StreamInput*> add_stream(const StreamInfo& info);
+  void remove_stream(StreamId id);
+  void set_sample_decimation(StreamId id, std::uint32_t decimation);
+
+  // Consumer side: one thread (the server).
+  bool pop(PipelineEvent& event) { return output_.pop(event); }
+  EngineCounters counters() const;
+  StreamCounters stream_counters(StreamId id) const;
+
+ private:
+  friend class StreamInput;
+  struct Slot;
+  struct Control;
+  void run();
+  void apply_controls();
+  void wake();
+  bool drain_once();
+
+  static constexpr std::size_t kMaxStreams = 256;
+  PipelineConfig config_;
+  Options options_;
+  std::array<std::atomic<Slot*>, kMaxStreams> slots_{};  // by StreamId; owned via owned_
+  std::vector<std::unique_ptr<Slot>> owned_;             // guarded by control_mutex_
+  std::vector<Slot*> active_;                            // pipeline thread only
+  StreamId next_id_ = 0;                                 // guarded by control_mutex_
+  boost::lockfree::spsc_queue<PipelineEvent> output_;
+  std::function<void()> on_output_;
+
+  std::mutex control_mutex_;
+  std::vector<Control> controls_;
+  std::atomic<bool> control_pending_{false};
+
+  std::atomic<std::uint32_t> work_seq_{0};
+  std::atomic<bool> sleeping_{false};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+
+  std::atomic<std::uint64_t> items_{0}, events_{0}, dropped_events_{0}, wakeups_{0};
+};
+
+}  // namespace gaitd::core

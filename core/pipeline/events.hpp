@@ -1,0 +1,50 @@
+#pragma once
+// What flows through the pipeline's rings: items from a device thread into a stream's pipeline,
+// and events from the pipeline thread to the server. Plain data, no heap.
+#include <cstdint>
+#include <variant>
+
+#include "core/result.hpp"
+#include "core/sample.hpp"
+
+namespace gaitd::core {
+
+// A command that must take effect at an exact point of a stream (so a replay reproduces it): it
+// travels in the same ring as the samples, pushed by the stream's device thread.
+struct StreamCommand {
+  enum class Kind : std::uint8_t {
+    kMark,           // marks segmentation boundary / a client mark
+    kCalibrate,      // re-run orientation calibration at the next rest window
+    kCalibrateOfi,   // also re-run the OFI cut-off search on the next valid segment
+    kDeviceLost,     // the device vanished: close the open segment with device_lost
+  };
+  Kind kind = Kind::kMark;
+  std::int64_t host_ns = 0;
+  std::uint32_t id = 0;  // mark number (1-based)
+};
+
+struct StreamItem {
+  bool is_command = false;
+  RawSample sample;
+  StreamCommand command;
+};
+
+// A decimated calibrated sample for SAMPLE watchers.
+struct SampleEvent {
+  StreamId stream = 0;
+  double t = 0.0;
+  Vec3 acc = Vec3::Zero();     // motion acceleration, global frame (zero before calibration)
+  Vec3 raw = Vec3::Zero();     // specific force, sensor frame, m/s²
+  std::uint32_t lost_before = 0;
+  bool calibrated = false;
+};
+
+struct MarkEvent {
+  StreamId stream = 0;
+  std::uint32_t id = 0;
+  double t = 0.0;  // device time the mark took effect
+};
+
+using PipelineEvent = std::variant<SegmentEventInfo, SegmentResult, CalibrationResult, SampleEvent, MarkEvent>;
+
+}  // namespace gaitd::core

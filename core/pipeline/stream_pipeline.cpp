@@ -1,0 +1,296 @@
+#include "core/pipeline/stream_pipeline.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "core/estimate/ofi_search.hpp"
+
+namespace gaitd::core {
+namespace {
+
+bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
+
+int axis_index(Axis axis) { return static_cast<int>(axis); }
+
+}  // namespace
+
+Expected<std::unique_ptr<StreamPipeline>> StreamPipeline::create(StreamId id, const StreamInfo& info,
+                                                                 const PipelineConfig& config) {
+  if (!(info.accel.rate_hz > 0.0) || !std::isfinite(info.accel.rate_hz))
+    return make_error(Errc::kInvalidArgument, info.name + ": sampling rate must be positive");
+  if (config.methods.empty()) return make_error(Errc::kInvalidArgument, "pipeline.methods: no method selected");
+  auto acc = IntrinsicCalibrator::create(info.accel_cal);
+  if (!acc) return make_error(acc.error().code, info.name + ": accelerometer calibration: " + acc.error().message);
+  auto mag = IntrinsicCalibrator::create(info.mag_cal);
+  if (!mag) return make_error(mag.error().code, info.name + ": magnetometer calibration: " + mag.error().message);
+  auto gyro = IntrinsicCalibrator::create(info.gyro_cal);
+  if (!gyro) return make_error(gyro.error().code, info.name + ": gyroscope calibration: " + gyro.error().message);
+  return std::unique_ptr<StreamPipeline>(new StreamPipeline(id, info, config, *acc, *mag, *gyro));
+}
+
+StreamPipeline::StreamPipeline(StreamId id, const StreamInfo& info, const PipelineConfig& config,
+                               IntrinsicCalibrator acc_cal, IntrinsicCalibrator mag_cal, IntrinsicCalibrator gyro_cal)
+    : id_(id),
+      info_(info),
+      config_(config),
+      fs_(info.accel.rate_hz),
+      acc_cal_(acc_cal),
+      mag_cal_(mag_cal),
+      gyro_cal_(gyro_cal) {
+  const auto window = std::max<std::size_t>(8, static_cast<std::size_t>(std::lround(config.calib_window_s * fs_)));
+  window_.resize(window);
+  window_linear_.resize(window);
+  // Longest segment: max_segment_s plus both margins, plus slack for rounding.
+  const auto max_samples = static_cast<std::size_t>(
+      std::ceil((config.segmentation.max_segment_s + 2 * config.segmentation.margin_s) * fs_)) + 16;
+  workspace_.reserve(max_samples);
+  if (config.ofi.fc) {
+    ofi_fc_ = *config.ofi.fc;
+    ofi_search_pending_ = false;
+  }
+  if (info.accel.range > 0.0) saturation_level_ = (1.0 - config.saturation_fraction) * info.accel.range;
+}
+
+double StreamPipeline::rest_limit() const {
+  // Spread (max − min) allowed in a rest window: rest_sigma "σ" on each side of the mean, from the
+  // datasheet noise, never below a few quantisation steps.
+  const double sigma = info_.accel.datasheet_sigma() > 0.0 ? info_.accel.datasheet_sigma() : 0.025;
+  return std::max({2.0 * config_.segmentation.rest_sigma * sigma, 4.0 * info_.accel.resolution, 0.02});
+}
+
+void StreamPipeline::process(const StreamItem& item, EventSink& sink) {
+  if (item.is_command)
+    process_command(item.command, sink);
+  else
+    process_sample(item.sample, sink);
+}
+
+void StreamPipeline::process_sample(const RawSample& raw, EventSink& sink) {
+  if (!finite(raw.acc)) {
+    ++counters_.rejected;
+    return;
+  }
+  ++counters_.samples;
+  counters_.lost += raw.lost_before;
+
+  CalibratedSample s;
+  s.t = raw.t;
+  s.flags = raw.flags;
+  s.lost_before = raw.lost_before;
+  s.acc = (raw.flags & kAccInCounts) ? acc_cal_(raw.acc) : raw.acc;
+  counts_ = counts_ || (raw.flags & kAccInCounts) != 0;
+  if (raw.flags & kMagValid) s.mag = (raw.flags & kMagInCounts) ? mag_cal_(raw.mag) : raw.mag;
+  if (raw.flags & kGyroValid) s.gyro = (raw.flags & kGyroInCounts) ? gyro_cal_(raw.gyro) : raw.gyro;
+  last_t_ = s.t;
+
+  const bool in_segment = segmenter_ && segmenter_->in_segment();
+  if ((!calibrated_ || recalibrate_) && !in_segment) feed_calibration(s, sink);
+
+  SampleEvent sample_event;
+  const bool publish_sample = sample_decimation_ > 0 && (sample_index_++ % sample_decimation_) == 0;
+  if (publish_sample) {
+    sample_event.stream = id_;
+    sample_event.t = s.t;
+    sample_event.raw = s.acc;
+    sample_event.lost_before = s.lost_before;
+  }
+
+  if (calibrated_ && segmenter_) {
+    MotionSample m;
+    m.t = s.t;
+    m.acc = orientation_.rotation * s.acc - Vec3(0.0, 0.0, orientation_.gravity);
+    m.lost_before = s.lost_before;
+    m.saturated = saturation_level_ > 0.0 && (s.acc.cwiseAbs().maxCoeff() >= saturation_level_ ||
+                                              (s.flags & kDeviceClipped) != 0);
+    if (publish_sample) {
+      sample_event.acc = m.acc;
+      sample_event.calibrated = true;
+    }
+    switch (segmenter_->push(m)) {
+      case SegmentEvent::kOpened:
+        ++segment_number_;
+        sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kOpened, segmenter_->opened_at()});
+        break;
+      case SegmentEvent::kClosed:
+        handle_closed(sink);
+        break;
+      case SegmentEvent::kDiscarded:
+        ++counters_.discarded;
+        sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kDiscarded, s.t});
+        break;
+      case SegmentEvent::kNone:
+        break;
+    }
+  }
+  if (publish_sample) sink.emit(sample_event);
+}
+
+void StreamPipeline::feed_calibration(const CalibratedSample& s, EventSink& sink) {
+  window_[window_head_] = s;
+  window_head_ = (window_head_ + 1) % window_.size();
+  if (window_fill_ < window_.size()) ++window_fill_;
+  if (window_fill_ < window_.size()) return;
+
+  for (std::size_t i = 0; i < window_.size(); ++i) window_linear_[i] = window_[(window_head_ + i) % window_.size()];
+  auto result = calibrate_orientation(window_linear_, rest_limit());
+  if (!result) {
+    // Not at rest (or unusable): try again half a window later, and say so once per request.
+    ++counters_.calibration_refusals;
+    if (counters_.calibration_refusals == 1 || recalibrate_) {
+      CalibrationResult refused;
+      refused.stream = id_;
+      refused.kind = CalibrationKind::kOrientation;
+      refused.t = s.t;
+      refused.ok = false;
+      refused.error = static_cast<std::uint32_t>(result.error().code);
+      sink.emit(refused);
+    }
+    window_fill_ = window_.size() / 2;
+    return;
+  }
+  orientation_ = *result;
+  const double floor = std::max(info_.accel.resolution / std::sqrt(12.0), 1e-4);
+  sigma_ = orientation_.rest.sigma.cwiseMax(Vec3::Constant(floor));
+  phi_ = orientation_.rest.phi;
+  const double seg_sigma = sigma_.maxCoeff();
+  if (segmenter_)
+    segmenter_->set_sigma(seg_sigma);
+  else
+    segmenter_.emplace(config_.segmentation, config_.ddi_window_s, fs_, seg_sigma);
+  calibrated_ = true;
+  recalibrate_ = false;
+  window_fill_ = 0;
+  ++counters_.calibrations;
+
+  CalibrationResult done;
+  done.stream = id_;
+  done.kind = CalibrationKind::kOrientation;
+  done.t = s.t;
+  done.ok = true;
+  done.used_magnetometer = orientation_.used_magnetometer;
+  done.rotation = orientation_.rotation;
+  done.gravity = orientation_.gravity;
+  done.sigma = sigma_;
+  done.phi = phi_;
+  sink.emit(done);
+}
+
+void StreamPipeline::process_command(const StreamCommand& command, EventSink& sink) {
+  switch (command.kind) {
+    case StreamCommand::Kind::kMark:
+      if (segmenter_) segmenter_->mark(last_t_);
+      sink.emit(MarkEvent{id_, command.id, last_t_});
+      break;
+    case StreamCommand::Kind::kCalibrateOfi:
+      if (!config_.ofi.fc) ofi_search_pending_ = true;
+      [[fallthrough]];
+    case StreamCommand::Kind::kCalibrate:
+      recalibrate_ = true;
+      window_fill_ = 0;
+      break;
+    case StreamCommand::Kind::kDeviceLost:
+      if (segmenter_ && segmenter_->flush_lost() == SegmentEvent::kClosed) handle_closed(sink);
+      window_fill_ = 0;
+      break;
+  }
+}
+
+void StreamPipeline::handle_closed(EventSink& sink) {
+  const ClosedSegment& segment = segmenter_->closed();
+  SegmentResult result;
+  result.stream = id_;
+  result.segment = segment_number_;
+  result.t_start = segment.t_start;
+  result.t_end = segment.t_end;
+  result.samples = static_cast<std::uint32_t>(segment.acc.size());
+  result.duration = segment.acc.empty() ? 0.0 : static_cast<double>(segment.acc.size() - 1) / fs_;
+  result.axis = config_.axis;
+  result.primary = config_.primary;
+  result.quality = segment.quality;
+  result.lost_samples = segment.lost_samples;
+  // Counts converted with default (not device-read) parameters: the intrinsic calibration is nominal.
+  if (counts_ && !info_.accel_cal.from_device) result.quality |= kQualityUncalibrated;
+
+  const bool trustworthy = (result.quality & kInvalidatingFlags) == 0;
+  if (ofi_search_pending_ && trustworthy && config_.methods.contains(Method::kOfi) && segment.acc.size() >= 3) {
+    const int ax = axis_index(config_.axis);
+    const Vec3 w = orientation_.rotation.row(ax).transpose();
+    // σ and φ of the axis component: variance-weighted mix of the sensor axes.
+    const double var = (w.array().square() * sigma_.array().square()).sum();
+    const double phi = var > 0.0 ? (w.array().square() * sigma_.array().square() * phi_.array()).sum() / var : 0.0;
+    auto search = ofi_search(segment.acc, fs_, config_.axis, segment.rest_window, config_.ofi, std::sqrt(var), phi,
+                             workspace_);
+    if (search) {
+      ofi_fc_ = search->fc;
+      ofi_closed_ = search->closed;
+      ofi_search_pending_ = false;
+      CalibrationResult cal;
+      cal.stream = id_;
+      cal.kind = CalibrationKind::kOfi;
+      cal.t = segment.t_end;
+      cal.ok = true;
+      cal.ofi_fc = search->fc;
+      cal.ofi_closed = search->closed;
+      sink.emit(cal);
+    }
+  }
+
+  estimate_segment(segment, result);
+  ++counters_.segments;
+  sink.emit(result);
+  sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kClosed, segment.t_end});
+}
+
+void StreamPipeline::estimate_segment(const ClosedSegment& segment, SegmentResult& result) {
+  const int ax = axis_index(config_.axis);
+  EstimatorParams params;
+  params.fs = fs_;
+  params.rest_window = std::max<std::size_t>(1, segment.rest_window);
+  params.ofi_close = config_.ofi.close;
+  params.ofi_beta = config_.ofi.beta;
+  const Vec3 weights = orientation_.rotation.row(ax).transpose();
+
+  double peak = 0.0, low = 0.0, slope = 0.0;
+  for (std::size_t k = 0; k < segment.acc.size(); ++k) {
+    const double a = segment.acc[k][ax];
+    peak = std::max(peak, a);
+    low = std::min(low, a);
+    if (k > 0) slope = std::max(slope, std::abs(a - segment.acc[k - 1][ax]) * fs_);
+  }
+  result.peak_acc = peak;
+  result.min_acc = low;
+  // A first-order sensor of bandwidth fbw cannot follow slopes beyond ~2π·fbw·|a|: a measured slope
+  // near that bound means the true motion was faster than the sensor (Table 5's XS effect).
+  const double magnitude = std::max(peak, -low);
+  if (info_.accel.bandwidth_hz > 0.0 && magnitude > 0.0 &&
+      slope >= 0.5 * 2.0 * std::numbers::pi * info_.accel.bandwidth_hz * magnitude)
+    result.quality |= kQualityBandwidth;
+  if (!ofi_closed_) result.quality |= kQualityNotClosed;
+
+  for (Method method : kAllMethods) {
+    MethodEstimate& out = result.estimates[static_cast<std::size_t>(method)];
+    out.method = method;
+    if (!config_.methods.contains(method)) continue;
+    if (method == Method::kOfi) {
+      if (!ofi_fc_) continue;  // no cut-off yet: OFI waits for its calibration segment
+      params.ofi_fc = *ofi_fc_;
+    }
+    auto est = estimate(method, segment.acc, params, workspace_);
+    if (!est) continue;
+    out.present = true;
+    out.finite = est->finite;
+    out.vector = est->displacement;
+    out.distance = est->displacement[ax];
+    if (method == Method::kOfi) {
+      out.ofi_fc = params.ofi_fc;
+      out.ofi_blended = est->ofi_blended[static_cast<std::size_t>(ax)];
+    }
+    auto c = noise_cache_.weights(method, segment.acc.size(), params, out.ofi_blended);
+    if (c) out.noise = predicted_noise_rotated(*c, weights, sigma_, phi_);
+  }
+  const MethodEstimate& primary = result.estimates[static_cast<std::size_t>(config_.primary)];
+  result.valid = (result.quality & kInvalidatingFlags) == 0 && primary.present && primary.finite;
+}
+
+}  // namespace gaitd::core

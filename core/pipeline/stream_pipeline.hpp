@@ -1,0 +1,96 @@
+#pragma once
+// The stage chain of one stream (DESIGN.md §2): intrinsic calibration (counts → m/s²) →
+// orientation (TRIAD on a rest window) and gravity removal → segmentation → the estimators and the
+// noise model. Single-threaded and deterministic: the same items in give the same events out, which
+// is what makes a replay bit-identical. Allocates at construction only.
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "core/calibration/intrinsic.hpp"
+#include "core/calibration/orientation.hpp"
+#include "core/config.hpp"
+#include "core/estimate/estimators.hpp"
+#include "core/estimate/noise.hpp"
+#include "core/pipeline/events.hpp"
+#include "core/segment/segmenter.hpp"
+#include "core/sensor.hpp"
+
+namespace gaitd::core {
+
+class EventSink {
+ public:
+  virtual ~EventSink() = default;
+  virtual void emit(const PipelineEvent& event) = 0;
+};
+
+struct StreamCounters {
+  std::uint64_t samples = 0;
+  std::uint64_t rejected = 0;         // non-finite samples dropped
+  std::uint64_t lost = 0;             // device-reported losses (lost_before)
+  std::uint64_t segments = 0;         // DISTANCE events emitted
+  std::uint64_t discarded = 0;        // candidate segments discarded as noise
+  std::uint64_t calibrations = 0;
+  std::uint64_t calibration_refusals = 0;  // windows not at rest
+};
+
+class StreamPipeline {
+ public:
+  // Fails (kInvalidArgument) on an unusable stream description (rate ≤ 0, bad calibration).
+  static Expected<std::unique_ptr<StreamPipeline>> create(StreamId id, const StreamInfo& info,
+                                                          const PipelineConfig& config);
+
+  void process(const StreamItem& item, EventSink& sink);
+  void process_sample(const RawSample& sample, EventSink& sink);
+  void process_command(const StreamCommand& command, EventSink& sink);
+
+  // SAMPLE output: every `decimation`-th calibrated sample (0 = off). Set by the host thread only
+  // between process() calls (the engine forwards it through its control path).
+  void set_sample_decimation(std::uint32_t decimation) { sample_decimation_ = decimation; }
+
+  const StreamCounters& counters() const { return counters_; }
+  const StreamInfo& info() const { return info_; }
+  bool calibrated() const { return calibrated_; }
+  std::optional<double> ofi_fc() const { return ofi_fc_; }
+
+ private:
+  StreamPipeline(StreamId id, const StreamInfo& info, const PipelineConfig& config,
+                 IntrinsicCalibrator acc_cal, IntrinsicCalibrator mag_cal, IntrinsicCalibrator gyro_cal);
+  void feed_calibration(const CalibratedSample& s, EventSink& sink);
+  void handle_closed(EventSink& sink);
+  void estimate_segment(const ClosedSegment& segment, SegmentResult& result);
+  double rest_limit() const;
+
+  StreamId id_;
+  StreamInfo info_;
+  PipelineConfig config_;
+  double fs_;
+  IntrinsicCalibrator acc_cal_, mag_cal_, gyro_cal_;
+
+  // Orientation calibration window (ring of calib_window_s samples).
+  std::vector<CalibratedSample> window_;
+  std::size_t window_fill_ = 0;
+  std::size_t window_head_ = 0;
+  std::vector<CalibratedSample> window_linear_;
+  bool calibrated_ = false;
+  bool recalibrate_ = false;
+  OrientationResult orientation_;
+  Vec3 sigma_ = Vec3::Zero();
+  Vec3 phi_ = Vec3::Zero();
+
+  std::optional<Segmenter> segmenter_;
+  std::uint32_t segment_number_ = 0;
+  std::optional<double> ofi_fc_;
+  bool ofi_search_pending_ = true;
+  bool ofi_closed_ = true;
+  EstimatorWorkspace workspace_;
+  NoiseWeightCache noise_cache_;
+  double last_t_ = 0.0;
+  bool counts_ = false;  // samples arrive in raw counts (intrinsic calibration applied here)
+  double saturation_level_ = 0.0;  // |a| ≥ this on any axis → saturated
+  std::uint32_t sample_decimation_ = 0;
+  std::uint64_t sample_index_ = 0;
+  StreamCounters counters_;
+};
+
+}  // namespace gaitd::core
