@@ -1,0 +1,68 @@
+#pragma once
+// The daemon's view of one device's byte link: a Transport decorator that mirrors every byte read and
+// written into the capture (when recording) and injects stream commands (marks, calibration
+// requests) at chunk boundaries — before the bytes of the next read reach the session — so a replay,
+// which feeds the same chunks and commands in the same order, reproduces them at the same sample.
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/clock.hpp"
+#include "core/pipeline/events.hpp"
+#include "drivers/transport/transport.hpp"
+
+namespace gaitd::daemon {
+
+// Where raw bytes and in-band commands go (the recorder implements it; nullptr = not recording).
+class CaptureTap {
+ public:
+  virtual ~CaptureTap() = default;
+  virtual void bytes_in(std::uint16_t device, std::int64_t host_ns, std::span<const std::uint8_t> bytes) = 0;
+  virtual void bytes_out(std::uint16_t device, std::int64_t host_ns, std::span<const std::uint8_t> bytes) = 0;
+  // A command applied to the named streams of this device at this point of its byte stream.
+  virtual void command(std::uint16_t device, std::int64_t host_ns, const core::StreamCommand& command,
+                       const std::vector<std::string>& streams, const std::string& label) = 0;
+};
+
+struct PendingCommand {
+  core::StreamCommand command;
+  std::vector<std::string> streams;  // resolved stream names of this device
+  std::string label;
+};
+
+class DeviceLink final : public drivers::Transport {
+ public:
+  // apply: pushes a command into the named streams (called on the reading thread).
+  using ApplyCommand = std::function<void(const PendingCommand&)>;
+  DeviceLink(std::unique_ptr<drivers::Transport> inner, std::uint16_t device, const core::Clock& clock,
+             CaptureTap* tap, ApplyCommand apply);
+
+  Expected<std::size_t> read(std::span<std::uint8_t> buffer, std::int64_t timeout_ns) override;
+  Expected<void> write(std::span<const std::uint8_t> bytes) override;
+  Expected<void> set_baud(std::uint32_t baud) override { return inner_->set_baud(baud); }
+  void flush_input() override { inner_->flush_input(); }
+  std::string describe() const override { return inner_->describe(); }
+
+  // Thread-safe: queue a command for the next chunk boundary.
+  void post(PendingCommand command);
+  std::uint64_t bytes_in() const { return bytes_in_; }
+  std::uint64_t bytes_out() const { return bytes_out_; }
+
+ private:
+  void apply_pending();
+  std::unique_ptr<drivers::Transport> inner_;
+  std::uint16_t device_;
+  const core::Clock& clock_;
+  CaptureTap* tap_;
+  ApplyCommand apply_;
+  std::mutex mutex_;
+  std::vector<PendingCommand> pending_;
+  std::atomic<bool> has_pending_{false};
+  std::uint64_t bytes_in_ = 0;
+  std::uint64_t bytes_out_ = 0;
+};
+
+}  // namespace gaitd::daemon

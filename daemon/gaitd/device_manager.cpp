@@ -1,0 +1,353 @@
+#include "daemon/gaitd/device_manager.hpp"
+
+#include <fnmatch.h>
+
+#include <algorithm>
+#include <charconv>
+#include <filesystem>
+#include <sstream>
+
+#include "drivers/transport/pty_transport.hpp"
+
+namespace gaitd::daemon {
+
+const char* device_state_name(DeviceState state) {
+  switch (state) {
+    case DeviceState::kConnected: return "connected";
+    case DeviceState::kConfiguring: return "configuring";
+    case DeviceState::kStreaming: return "streaming";
+    case DeviceState::kLost: return "lost";
+    case DeviceState::kReconnecting: return "reconnecting";
+    case DeviceState::kStopped: return "stopped";
+  }
+  return "unknown";
+}
+
+Expected<drivers::EmulatorConfig> parse_emulated_port(const std::string& port) {
+  constexpr std::string_view kPrefix = "emulate:";
+  if (port.rfind(kPrefix, 0) != 0) return make_error(Errc::kInvalidArgument, "not an emulate: port: " + port);
+  drivers::EmulatorConfig config;
+  std::stringstream parts(port.substr(kPrefix.size()));
+  std::string part;
+  bool first = true;
+  while (std::getline(parts, part, ',')) {
+    if (first) {
+      first = false;
+      if (!part.empty()) config.scenario = part;
+      continue;
+    }
+    const auto eq = part.find('=');
+    if (eq == std::string::npos)
+      return make_error(Errc::kInvalidArgument, "port '" + port + "': option '" + part + "' is not key=value");
+    const std::string key = part.substr(0, eq), value = part.substr(eq + 1);
+    auto number = [&](auto& out) -> bool {
+      const auto* end = value.data() + value.size();
+      auto [ptr, ec] = std::from_chars(value.data(), end, out);
+      return ec == std::errc() && ptr == end;
+    };
+    bool ok = true;
+    if (key == "model") {
+      config.model = value;
+    } else if (key == "seed") {
+      ok = number(config.seed);
+    } else if (key == "rate") {
+      ok = number(config.rate_hz) && config.rate_hz > 0;
+    } else if (key == "serial") {
+      config.serial = value;
+    } else if (key == "repeat") {
+      ok = value == "true" || value == "false";
+      config.repeat = value == "true";
+    } else if (key == "drop") {
+      ok = number(config.faults.drop_probability);
+    } else if (key == "flip") {
+      ok = number(config.faults.bit_flip_rate);
+    } else if (key == "truncate") {
+      ok = number(config.faults.truncate_probability);
+    } else if (key == "stall_at") {
+      ok = number(config.faults.stall_at_s);
+    } else if (key == "stall_for") {
+      ok = number(config.faults.stall_for_s);
+    } else if (key == "disconnect_at") {
+      ok = number(config.faults.disconnect_at_s);
+    } else if (key == "reconnect_after") {
+      ok = number(config.faults.reconnect_after_s);
+    } else {
+      return make_error(Errc::kInvalidArgument, "port '" + port + "': unknown emulator option '" + key +
+                                                    "' (model, seed, rate, serial, repeat, drop, flip, truncate, "
+                                                    "stall_at, stall_for, disconnect_at, reconnect_after)");
+    }
+    if (!ok) return make_error(Errc::kInvalidArgument, "port '" + port + "': bad value for '" + key + "': " + value);
+  }
+  config.faults.seed = config.seed;
+  return config;
+}
+
+struct DeviceManager::Device final : drivers::SessionSink {
+  DeviceManager* manager = nullptr;
+  drivers::DeviceConfig config;
+  const drivers::DriverFactory* factory = nullptr;
+  std::uint16_t index = 0;
+  std::thread thread;
+  std::atomic<bool> stop{false};
+
+  mutable std::mutex mutex;  // guards status, inputs_by_name, link
+  std::condition_variable wake;
+  DeviceStatus status;
+  std::map<std::string, core::StreamInput*> inputs_by_name;
+  DeviceLink* link = nullptr;
+
+  // I/O thread only.
+  std::vector<core::StreamInput*> local_inputs;
+  std::unique_ptr<drivers::EmulatorHost> emulator;
+  drivers::Driver* driver = nullptr;
+  std::uint64_t samples_since_snapshot = 0;
+
+  void on_stream(std::size_t local, const core::StreamInfo& info) override {
+    core::StreamInput* input = nullptr;
+    {
+      std::lock_guard lock(mutex);
+      auto it = inputs_by_name.find(info.name);
+      if (it != inputs_by_name.end()) input = it->second;
+    }
+    if (input == nullptr) {
+      auto added = manager->engine_.add_stream(info);
+      if (!added) {
+        std::lock_guard lock(mutex);
+        status.last_error = added.error().message;
+        return;
+      }
+      input = *added;
+      {
+        std::lock_guard lock(mutex);
+        inputs_by_name[info.name] = input;
+        status.streams.push_back(info.name);
+      }
+      manager->observer_.on_stream_added(input->id(), info);
+    }
+    if (local_inputs.size() <= local) local_inputs.resize(local + 1, nullptr);
+    local_inputs[local] = input;
+  }
+
+  void on_sample(const core::RawSample& sample) override {
+    if (sample.stream < local_inputs.size() && local_inputs[sample.stream] != nullptr)
+      local_inputs[sample.stream]->push_sample(sample);
+    // Counters for STATS: a short lock every 1024 samples, never per sample.
+    if (++samples_since_snapshot >= 1024) {
+      samples_since_snapshot = 0;
+      snapshot();
+    }
+  }
+
+  void on_device_info(const drivers::DeviceInfo& info) override {
+    std::lock_guard lock(mutex);
+    status.info = info;
+    if (config.name.empty() && !info.id.empty()) status.name = info.id;
+  }
+
+  void snapshot() {
+    std::lock_guard lock(mutex);
+    if (driver != nullptr) status.stats = driver->session().stats();
+    if (link != nullptr) {
+      status.bytes_in = link->bytes_in();
+      status.bytes_out = link->bytes_out();
+    }
+    std::uint64_t dropped = 0;
+    for (const auto& [name, input] : inputs_by_name) dropped += input->dropped();
+    status.dropped_samples = dropped;
+  }
+};
+
+DeviceManager::DeviceManager(core::PipelineEngine& engine, DeviceObserver& observer, CaptureTap* tap,
+                             const core::Clock& clock, DeviceManagerOptions options)
+    : engine_(engine), observer_(observer), tap_(tap), clock_(clock), options_(std::move(options)) {}
+
+DeviceManager::~DeviceManager() { stop(); }
+
+Expected<std::uint16_t> DeviceManager::add(const drivers::DeviceConfig& config) {
+  const drivers::DriverFactory* factory = drivers::find_driver(config.driver);
+  if (factory == nullptr) return make_error(Errc::kInvalidArgument, "device.driver: unknown driver '" + config.driver + "'");
+  if (config.port.rfind("emulate:", 0) == 0) {
+    if (auto emulated = parse_emulated_port(config.port); !emulated) return emulated.error();
+  }
+  std::lock_guard lock(mutex_);
+  auto device = std::make_unique<Device>();
+  device->manager = this;
+  device->config = config;
+  device->factory = factory;
+  device->index = static_cast<std::uint16_t>(devices_.size());
+  device->status.index = device->index;
+  device->status.driver = config.driver;
+  device->status.port = config.port;
+  device->status.name = config.name.empty() ? "device" + std::to_string(device->index) : config.name;
+  Device& ref = *device;
+  devices_.push_back(std::move(device));
+  ref.thread = std::thread([this, &ref] { run(ref); });
+  return ref.index;
+}
+
+namespace {
+Expected<std::unique_ptr<drivers::Transport>> open_path(const std::string& path, std::uint32_t baud) {
+  auto pty = drivers::PtyTransport::open(path, baud == 0 ? 115200 : baud);
+  if (!pty) return pty.error();
+  return std::unique_ptr<drivers::Transport>(std::move(*pty));
+}
+}  // namespace
+
+void DeviceManager::run(Device& device) {
+  const auto set_state = [&](DeviceState state, const std::string& error = {}) {
+    DeviceStatus copy;
+    {
+      std::lock_guard lock(device.mutex);
+      device.status.state = state;
+      if (!error.empty()) device.status.last_error = error;
+      copy = device.status;
+    }
+    observer_.on_device_status(copy);
+  };
+  const auto wait_for = [&](std::int64_t ns) {
+    std::unique_lock lock(device.mutex);
+    device.wake.wait_for(lock, std::chrono::nanoseconds(ns), [&] { return device.stop.load(); });
+  };
+  const auto apply = [&device](const PendingCommand& pending) {
+    std::lock_guard lock(device.mutex);
+    for (const std::string& name : pending.streams) {
+      auto it = device.inputs_by_name.find(name);
+      if (it != device.inputs_by_name.end()) it->second->push_command(pending.command);
+    }
+  };
+
+  std::int64_t backoff = options_.backoff_initial_ns;
+  std::uint64_t attempts = 0;
+  while (!device.stop.load()) {
+    set_state(attempts++ == 0 ? DeviceState::kConnected : DeviceState::kReconnecting);
+    // Resolve the port.
+    std::string path = device.config.port;
+    if (path.rfind("emulate:", 0) == 0) {
+      if (!device.emulator) {
+        auto config = parse_emulated_port(path);
+        auto emulator = config ? device.factory->make_emulator(*config) : nullptr;
+        if (!emulator) {
+          set_state(DeviceState::kStopped, config ? "emulator model not available for " + device.config.driver
+                                                  : config.error().message);
+          return;
+        }
+        drivers::EmulatorHost::Options host_options;
+        if (!options_.runtime_dir.empty())
+          host_options.link_path = options_.runtime_dir + "/emulated-" + std::to_string(device.index);
+        auto host = drivers::EmulatorHost::start_pty(std::move(emulator), clock_, host_options);
+        if (!host) {
+          set_state(DeviceState::kStopped, "emulator: " + host.error().message);
+          return;
+        }
+        device.emulator = std::move(*host);
+      }
+      path = device.emulator->slave_path();
+    }
+    auto transport = open_path(path, device.config.baud);
+    if (!transport) {
+      set_state(DeviceState::kLost, transport.error().message);
+      wait_for(backoff);
+      backoff = std::min(backoff * 2, options_.backoff_max_ns);
+      continue;
+    }
+    DeviceLink link(std::move(*transport), device.index, clock_, tap_, apply);
+    auto driver = device.factory->make_driver(device.config, device, clock_);
+    {
+      std::lock_guard lock(device.mutex);
+      device.status.path = path;
+      device.link = &link;
+    }
+    device.driver = driver.get();
+    device.local_inputs.clear();
+    set_state(DeviceState::kConfiguring);
+    auto started = driver->start(link);
+    if (started) {
+      {
+        std::lock_guard lock(device.mutex);
+        ++device.status.connects;
+      }
+      backoff = options_.backoff_initial_ns;
+      set_state(DeviceState::kStreaming);
+      auto streamed = driver->stream(link, device.stop);
+      if (device.stop.load()) driver->halt(link);
+      if (!streamed) started = streamed.error();
+    }
+    device.snapshot();
+    // Whatever ended the link, the open segments of this device's streams must be closed now,
+    // in-band (the capture records it too, so a replay closes them at the same sample).
+    PendingCommand lost;
+    lost.command.kind = core::StreamCommand::Kind::kDeviceLost;
+    lost.command.host_ns = clock_.now_ns();
+    {
+      std::lock_guard lock(device.mutex);
+      lost.streams = device.status.streams;
+      device.link = nullptr;
+    }
+    if (tap_ != nullptr) tap_->command(device.index, lost.command.host_ns, lost.command, lost.streams, "device lost");
+    apply(lost);
+    device.driver = nullptr;
+    if (device.stop.load()) break;
+    set_state(DeviceState::kLost, started ? std::string("link ended") : started.error().message);
+    wait_for(backoff);
+    backoff = std::min(backoff * 2, options_.backoff_max_ns);
+  }
+  set_state(DeviceState::kStopped);
+}
+
+std::size_t DeviceManager::post(const std::string& glob, core::StreamCommand::Kind kind, std::uint32_t id,
+                                const std::string& label) {
+  std::lock_guard lock(mutex_);
+  std::size_t reached = 0;
+  for (auto& device : devices_) {
+    PendingCommand pending;
+    pending.command.kind = kind;
+    pending.command.id = id;
+    pending.label = label;
+    std::lock_guard device_lock(device->mutex);
+    for (const std::string& name : device->status.streams)
+      if (::fnmatch(glob.c_str(), name.c_str(), 0) == 0) pending.streams.push_back(name);
+    if (pending.streams.empty() || device->link == nullptr) continue;
+    reached += pending.streams.size();
+    device->link->post(std::move(pending));
+  }
+  return reached;
+}
+
+std::size_t DeviceManager::mark(const std::string& glob, std::uint32_t id, const std::string& label) {
+  return post(glob, core::StreamCommand::Kind::kMark, id, label);
+}
+
+std::size_t DeviceManager::calibrate(const std::string& glob, bool ofi) {
+  return post(glob, ofi ? core::StreamCommand::Kind::kCalibrateOfi : core::StreamCommand::Kind::kCalibrate, 0, {});
+}
+
+std::vector<DeviceStatus> DeviceManager::status() const {
+  std::lock_guard lock(mutex_);
+  std::vector<DeviceStatus> out;
+  for (const auto& device : devices_) {
+    std::lock_guard device_lock(device->mutex);
+    out.push_back(device->status);
+  }
+  return out;
+}
+
+void DeviceManager::stop() {
+  stop_.store(true);
+  std::vector<Device*> devices;
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& d : devices_) devices.push_back(d.get());
+  }
+  for (Device* d : devices) {
+    {
+      std::lock_guard lock(d->mutex);
+      d->stop.store(true);
+    }
+    d->wake.notify_all();
+  }
+  for (Device* d : devices)
+    if (d->thread.joinable()) d->thread.join();
+  for (Device* d : devices) d->emulator.reset();
+}
+
+}  // namespace gaitd::daemon

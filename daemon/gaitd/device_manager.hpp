@@ -1,0 +1,93 @@
+#pragma once
+// Runs every configured device on its own thread (DESIGN.md §2: one misbehaving device never stalls
+// the others): resolve and open the port, run the driver's handshake, stream samples into the
+// pipeline engine, and on loss tell the pipeline (device_lost), back off and reconnect. Emulated
+// devices (`emulate:SCENARIO`) run the family's emulator on a pty and are driven through the very
+// same driver code as hardware.
+#include <atomic>
+#include <condition_variable>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/clock.hpp"
+#include "core/pipeline/engine.hpp"
+#include "daemon/gaitd/device_link.hpp"
+#include "drivers/device_config.hpp"
+#include "drivers/emulator_host.hpp"
+#include "drivers/registry.hpp"
+
+namespace gaitd::daemon {
+
+enum class DeviceState : std::uint8_t { kConnected, kConfiguring, kStreaming, kLost, kReconnecting, kStopped };
+const char* device_state_name(DeviceState state);
+
+struct DeviceStatus {
+  std::uint16_t index = 0;
+  std::string name;          // configured name, else the device id once known, else "device<N>"
+  std::string driver;
+  std::string port;          // as configured
+  std::string path;          // what was opened last ("/dev/pts/5", "usb:2639:0017:…")
+  DeviceState state = DeviceState::kConnected;
+  drivers::DeviceInfo info;
+  drivers::DecodeStats stats;
+  std::vector<std::string> streams;
+  std::string last_error;
+  std::uint64_t connects = 0;      // successful handshakes
+  std::uint64_t bytes_in = 0, bytes_out = 0;
+  std::uint64_t dropped_samples = 0;  // ring full
+};
+
+// Called from device threads; implementations must be thread-safe and quick.
+class DeviceObserver {
+ public:
+  virtual ~DeviceObserver() = default;
+  virtual void on_device_status(const DeviceStatus& status) = 0;
+  virtual void on_stream_added(core::StreamId id, const core::StreamInfo& info) = 0;
+};
+
+struct DeviceManagerOptions {
+  std::string runtime_dir;                 // emulator link paths live here
+  std::int64_t backoff_initial_ns = 250'000'000;
+  std::int64_t backoff_max_ns = 5'000'000'000;
+};
+
+class DeviceManager {
+ public:
+  DeviceManager(core::PipelineEngine& engine, DeviceObserver& observer, CaptureTap* tap, const core::Clock& clock,
+                DeviceManagerOptions options);
+  ~DeviceManager();
+  DeviceManager(const DeviceManager&) = delete;
+  DeviceManager& operator=(const DeviceManager&) = delete;
+
+  // Validates the config (driver known, port syntax) and starts the device's thread.
+  Expected<std::uint16_t> add(const drivers::DeviceConfig& config);
+  // Commands for the streams matching `glob` (fnmatch); returns how many streams it reached.
+  std::size_t mark(const std::string& glob, std::uint32_t id, const std::string& label);
+  std::size_t calibrate(const std::string& glob, bool ofi);
+  std::vector<DeviceStatus> status() const;
+  void stop();  // halts devices, joins threads
+
+ private:
+  struct Device;
+  void run(Device& device);
+  std::size_t post(const std::string& glob, core::StreamCommand::Kind kind, std::uint32_t id,
+                   const std::string& label);
+
+  core::PipelineEngine& engine_;
+  DeviceObserver& observer_;
+  CaptureTap* tap_;
+  const core::Clock& clock_;
+  DeviceManagerOptions options_;
+  mutable std::mutex mutex_;
+  std::vector<std::unique_ptr<Device>> devices_;
+  std::atomic<bool> stop_{false};
+};
+
+// "emulate:paper,model=mti-legacy,seed=3" → scenario and options. Errors name the bad part.
+Expected<drivers::EmulatorConfig> parse_emulated_port(const std::string& port);
+
+}  // namespace gaitd::daemon
