@@ -1,4 +1,5 @@
 # gaitd (the service) and gaitctl (client and offline tool).
+add_subdirectory(offline)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gaitctl/CMakeLists.txt)
   add_subdirectory(gaitctl)
 endif()

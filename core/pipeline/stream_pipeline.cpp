@@ -238,6 +238,7 @@ void StreamPipeline::handle_closed(EventSink& sink) {
 
   estimate_segment(segment, result);
   ++counters_.segments;
+  if (observer_) observer_(result, segment.acc, last_params_);
   sink.emit(result);
   sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kClosed, segment.t_end});
 }
@@ -289,6 +290,8 @@ void StreamPipeline::estimate_segment(const ClosedSegment& segment, SegmentResul
     auto c = noise_cache_.weights(method, segment.acc.size(), params, out.ofi_blended);
     if (c) out.noise = predicted_noise_rotated(*c, weights, sigma_, phi_);
   }
+  last_params_ = params;
+  if (ofi_fc_) last_params_.ofi_fc = *ofi_fc_;
   const MethodEstimate& primary = result.estimates[static_cast<std::size_t>(config_.primary)];
   result.valid = (result.quality & kInvalidatingFlags) == 0 && primary.present && primary.finite;
 }

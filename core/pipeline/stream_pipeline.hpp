@@ -3,7 +3,9 @@
 // orientation (TRIAD on a rest window) and gravity removal → segmentation → the estimators and the
 // noise model. Single-threaded and deterministic: the same items in give the same events out, which
 // is what makes a replay bit-identical. Allocates at construction only.
+#include <functional>
 #include <memory>
+#include <span>
 #include <optional>
 #include <vector>
 
@@ -48,6 +50,13 @@ class StreamPipeline {
   // between process() calls (the engine forwards it through its control path).
   void set_sample_decimation(std::uint32_t decimation) { sample_decimation_ = decimation; }
 
+  // Offline analysis: called for every closed segment with the exact motion acceleration and the
+  // estimator parameters the results were computed from (so profiles can be recomputed). Not used
+  // by the daemon's hot path.
+  using SegmentObserver =
+      std::function<void(const SegmentResult&, std::span<const Vec3> acc, const EstimatorParams& params)>;
+  void set_segment_observer(SegmentObserver observer) { observer_ = std::move(observer); }
+
   const StreamCounters& counters() const { return counters_; }
   const StreamInfo& info() const { return info_; }
   bool calibrated() const { return calibrated_; }
@@ -91,6 +100,8 @@ class StreamPipeline {
   std::uint32_t sample_decimation_ = 0;
   std::uint64_t sample_index_ = 0;
   StreamCounters counters_;
+  SegmentObserver observer_;
+  EstimatorParams last_params_;
 };
 
 }  // namespace gaitd::core

@@ -1,0 +1,43 @@
+#pragma once
+// A recorded link, record by record: what replay (gaitd --replay) and offline analysis (gaitctl
+// analyze) consume. Implemented for captures (capture_feed) and for raw device byte streams
+// (raw_file_feed: `.mtb` files, `gaitctl simulate --raw` output, `cat /dev/rfcomm0 > file`).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/expected.hpp"
+#include "core/pipeline/events.hpp"
+#include "drivers/device_config.hpp"
+
+namespace gaitd::offline {
+
+struct FeedRecord {
+  enum class Kind : std::uint8_t { kDeviceAdded, kBytesIn, kBytesOut, kCommand, kDeviceRemoved, kOther };
+  Kind kind = Kind::kOther;
+  std::uint16_t device = 0;
+  std::int64_t host_ns = 0;
+  // kDeviceAdded
+  std::string driver;
+  std::string port;
+  std::string name;
+  drivers::SessionOptions options;
+  // kBytesIn / kBytesOut
+  std::vector<std::uint8_t> bytes;
+  // kCommand
+  core::StreamCommand command;
+  std::vector<std::string> streams;
+  std::string label;
+};
+
+class Feed {
+ public:
+  virtual ~Feed() = default;
+  // Fills `record`; false at the end. An error names the file and the byte offset.
+  virtual Expected<bool> next(FeedRecord& record) = 0;
+  // Bytes consumed so far and total (for progress), 0 total if unknown.
+  virtual std::uint64_t position() const = 0;
+  virtual std::uint64_t size() const = 0;
+};
+
+}  // namespace gaitd::offline

@@ -1,0 +1,58 @@
+#include "daemon/offline/raw_file_feed.hpp"
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+namespace gaitd::offline {
+
+Expected<std::unique_ptr<RawFileFeed>> RawFileFeed::open(const std::string& path, const std::string& driver,
+                                                         drivers::SessionOptions options) {
+  std::unique_ptr<RawFileFeed> feed(new RawFileFeed());
+  feed->path_ = path == "-" ? "<stdin>" : path;
+  feed->driver_ = driver;
+  feed->options_ = std::move(options);
+  if (path == "-") {
+    feed->file_ = stdin;
+  } else {
+    feed->file_ = std::fopen(path.c_str(), "rb");
+    if (feed->file_ == nullptr) {
+      const int err = errno;
+      return make_error(err == ENOENT ? Errc::kNotFound : Errc::kIo, path + ": " + std::strerror(err));
+    }
+    feed->owns_ = true;
+    std::error_code ec;
+    feed->size_ = std::filesystem::file_size(path, ec);
+  }
+  return feed;
+}
+
+RawFileFeed::~RawFileFeed() {
+  if (owns_ && file_ != nullptr) std::fclose(file_);
+}
+
+Expected<bool> RawFileFeed::next(FeedRecord& record) {
+  record = FeedRecord{};
+  if (!announced_) {
+    announced_ = true;
+    record.kind = FeedRecord::Kind::kDeviceAdded;
+    record.driver = driver_;
+    record.port = path_;
+    record.options = options_;
+    return true;
+  }
+  record.kind = FeedRecord::Kind::kBytesIn;
+  record.bytes.resize(4096);
+  const std::size_t n = std::fread(record.bytes.data(), 1, record.bytes.size(), file_);
+  if (n == 0) {
+    if (std::ferror(file_)) return make_error(Errc::kIo, path_ + ": read error at byte " + std::to_string(position_));
+    return false;
+  }
+  record.bytes.resize(n);
+  // 115200 baud 8N1 = 11520 bytes/s: a plausible host time for each chunk.
+  record.host_ns = static_cast<std::int64_t>(static_cast<double>(position_) * 1e9 / 11520.0);
+  position_ += n;
+  return true;
+}
+
+}  // namespace gaitd::offline

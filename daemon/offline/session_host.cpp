@@ -1,0 +1,71 @@
+#include "daemon/offline/session_host.hpp"
+
+namespace gaitd::offline {
+
+// Maps one device's session-local stream indices to global ones.
+struct SessionHost::DeviceSink final : drivers::SessionSink {
+  SessionHost* host = nullptr;
+  std::vector<std::size_t> global;  // local → global (SIZE_MAX until announced)
+
+  void on_stream(std::size_t local, const core::StreamInfo& info) override {
+    std::size_t id = 0;
+    auto it = host->by_name_.find(info.name);
+    if (it != host->by_name_.end()) {
+      id = it->second;
+    } else {
+      id = host->names_.size();
+      host->by_name_[info.name] = id;
+      host->names_.push_back(info.name);
+      host->sink_.on_stream(id, info);
+    }
+    if (global.size() <= local) global.resize(local + 1, SIZE_MAX);
+    global[local] = id;
+  }
+  void on_sample(const core::RawSample& sample) override {
+    if (sample.stream < global.size() && global[sample.stream] != SIZE_MAX)
+      host->sink_.on_sample(global[sample.stream], sample);
+  }
+};
+
+SessionHost::SessionHost(StreamSink& sink) : sink_(sink) {}
+SessionHost::~SessionHost() = default;
+
+Expected<void> SessionHost::apply(const FeedRecord& record) {
+  switch (record.kind) {
+    case FeedRecord::Kind::kDeviceAdded: {
+      const drivers::DriverFactory* factory = drivers::find_driver(record.driver);
+      if (factory == nullptr) return make_error(Errc::kUnsupported, "unknown driver '" + record.driver + "'");
+      if (devices_.size() <= record.device) {
+        devices_.resize(record.device + 1);
+        device_sinks_.resize(record.device + 1);
+      }
+      auto sink = std::make_unique<DeviceSink>();
+      sink->host = this;
+      devices_[record.device].driver = record.driver;
+      devices_[record.device].port = record.port;
+      devices_[record.device].session = factory->make_session(*sink, record.options);
+      device_sinks_[record.device] = std::move(sink);
+      return {};
+    }
+    case FeedRecord::Kind::kBytesIn:
+      if (record.device < devices_.size() && devices_[record.device].session)
+        devices_[record.device].session->on_bytes_in(record.bytes, record.host_ns);
+      return {};
+    case FeedRecord::Kind::kBytesOut:
+      if (record.device < devices_.size() && devices_[record.device].session)
+        devices_[record.device].session->on_bytes_out(record.bytes);
+      return {};
+    case FeedRecord::Kind::kCommand:
+      for (const std::string& name : record.streams) {
+        auto it = by_name_.find(name);
+        if (it != by_name_.end()) sink_.on_command(it->second, record.command);
+      }
+      return {};
+    case FeedRecord::Kind::kDeviceRemoved:
+    case FeedRecord::Kind::kOther:
+      return {};
+  }
+  return {};
+}
+
+}  // namespace gaitd::offline

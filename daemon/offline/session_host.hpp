@@ -1,0 +1,48 @@
+#pragma once
+// Decodes a Feed through the drivers' Sessions — the same decoding the live daemon does — and hands
+// streams, samples and in-band commands to a StreamSink. Used by replay and offline analysis.
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "daemon/offline/feed.hpp"
+#include "drivers/registry.hpp"
+
+namespace gaitd::offline {
+
+class StreamSink {
+ public:
+  virtual ~StreamSink() = default;
+  // A new stream (global index, in order of appearance across devices).
+  virtual void on_stream(std::size_t stream, const core::StreamInfo& info) = 0;
+  virtual void on_sample(std::size_t stream, const core::RawSample& sample) = 0;
+  virtual void on_command(std::size_t stream, const core::StreamCommand& command) = 0;
+};
+
+struct DecodedDevice {
+  std::string driver;
+  std::string port;
+  std::unique_ptr<drivers::Session> session;
+};
+
+class SessionHost {
+ public:
+  explicit SessionHost(StreamSink& sink);
+  ~SessionHost();
+  // Applies one record. Errors: unknown driver in a device-added record (names it).
+  Expected<void> apply(const FeedRecord& record);
+  // Decode statistics of every device seen.
+  const std::vector<DecodedDevice>& devices() const { return devices_; }
+  const std::vector<std::string>& stream_names() const { return names_; }
+
+ private:
+  struct DeviceSink;
+  StreamSink& sink_;
+  std::vector<DecodedDevice> devices_;
+  std::vector<std::unique_ptr<DeviceSink>> device_sinks_;
+  std::map<std::string, std::size_t> by_name_;
+  std::vector<std::string> names_;
+};
+
+}  // namespace gaitd::offline
