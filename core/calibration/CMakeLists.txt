@@ -1,1 +1,1 @@
-target_sources(gaitd_core PRIVATE intrinsic.cpp)
+target_sources(gaitd_core PRIVATE intrinsic.cpp orientation.cpp)

@@ -17,11 +17,12 @@ Expected<Mat3> gravity_only(const Vec3& mean_gravity);
 
 struct RestStatistics {
   std::size_t samples = 0;
+  std::size_t mag_samples = 0;  // samples with a valid (kMagValid), finite magnetometer reading
   Vec3 mean_acc = Vec3::Zero();
-  Vec3 mean_mag = Vec3::Zero();
-  Vec3 sigma = Vec3::Zero();  // per-axis sample standard deviation of acc
-  Vec3 phi = Vec3::Zero();    // per-axis lag-1 autocorrelation of acc, clamped to [0, 0.9999]
-  double spread = 0.0;        // max over axes of (max − min) of acc, m/s²
+  Vec3 mean_mag = Vec3::Zero();  // over the mag_samples
+  Vec3 sigma = Vec3::Zero();     // per-axis sample standard deviation of acc
+  Vec3 phi = Vec3::Zero();       // per-axis lag-1 autocorrelation of acc, clamped to [0, 0.9999]
+  double spread = 0.0;           // max over axes of (max − min) of acc, m/s²
 };
 
 // Statistics of a window (sensor frame). kInvalidArgument for fewer than 8 samples or non-finite data.
@@ -36,6 +37,13 @@ struct OrientationResult {
 
 // Calibrates from a rest window. Refuses (kNotAtRest, with the spread in the message) when the
 // window's spread exceeds rest_limit (m/s²). Uses TRIAD when every sample has a valid magnetometer.
+// kInvalidArgument for a negative or NaN rest_limit and for the errors of the functions above.
 Expected<OrientationResult> calibrate_orientation(std::span<const CalibratedSample> window, double rest_limit);
+
+// Motion acceleration in the global frame: R·a − (0, 0, |mg|). The measured gravity magnitude
+// absorbs the scale and bias along the vertical (METHODS.md "Orientation calibration").
+inline Vec3 motion_acceleration(const OrientationResult& orientation, const Vec3& acc) {
+  return orientation.rotation * acc - Vec3(0.0, 0.0, orientation.gravity);
+}
 
 }  // namespace gaitd::core
