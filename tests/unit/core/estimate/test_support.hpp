@@ -1,0 +1,94 @@
+#pragma once
+// Signals shared by the estimator tests: the Table 2 robot stroke and literal (padding
+// materialised) reference filters.
+#include <cmath>
+#include <cstddef>
+#include <numbers>
+#include <vector>
+
+#include "core/numeric/butterworth.hpp"
+#include "core/types.hpp"
+
+namespace gaitd::core::test {
+
+// A vertical robot stroke as in the seed's Table 2: rest margin, a raised-cosine acceleration pulse
+// of `ramp_s` that brings the velocity to V, constant velocity, the mirrored deceleration pulse,
+// rest margin. `distance` is exact: each ramp covers V·ramp/2, so V = distance / (motion − ramp).
+struct Stroke {
+  double fs = 512.0;
+  double distance = 0.40;  // m
+  double motion_s = 1.6;   // s, from the first to the last moving sample
+  double ramp_s = 0.1;     // s, duration of each acceleration pulse
+  double margin_s = 0.05;  // s of rest before and after
+  bool decelerate = true;  // false: the motion never stops (velocity stays at V)
+
+  double speed() const { return distance / (motion_s - ramp_s); }
+  std::size_t samples() const { return static_cast<std::size_t>(std::lround((motion_s + 2.0 * margin_s) * fs)) + 1; }
+  std::size_t margin_samples() const { return static_cast<std::size_t>(std::lround(margin_s * fs)); }
+
+  double acc_at(double t) const {
+    const double pulse = speed() / ramp_s;
+    const double u = t - margin_s;
+    if (u >= 0.0 && u <= ramp_s) return pulse * (1.0 - std::cos(2.0 * std::numbers::pi * u / ramp_s));
+    const double w = u - (motion_s - ramp_s);
+    if (decelerate && w >= 0.0 && w <= ramp_s) return -pulse * (1.0 - std::cos(2.0 * std::numbers::pi * w / ramp_s));
+    return 0.0;
+  }
+
+  // Vertical stroke on z; x and y carry scaled copies so every lane is exercised.
+  std::vector<Vec3> acceleration(double x_scale = 0.0, double y_scale = 0.0) const {
+    std::vector<Vec3> a(samples());
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      const double z = acc_at(static_cast<double>(k) / fs);
+      a[k] = Vec3(x_scale * z, y_scale * z, z);
+    }
+    return a;
+  }
+};
+
+// scipy.signal.lfilter with initial state zi (transposed direct form II), written out.
+inline std::vector<double> lfilter(const Biquad& q, const std::vector<double>& x, double z0, double z1) {
+  std::vector<double> y(x.size());
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    y[k] = q.b[0] * x[k] + z0;
+    z0 = q.b[1] * x[k] + z1 - q.a[1] * y[k];
+    z1 = q.b[2] * x[k] - q.a[2] * y[k];
+  }
+  return y;
+}
+
+// filtfilt(b, a, padded, padlen=0) with the padding of METHODS.md built for real: L samples of the
+// mean of each end's rest window. Run in long double: over L = 51 200 samples with both poles near
+// z = 1 a double-precision run carries ~2e-8 relative error itself (more than the closed form).
+inline std::vector<double> padded_filtfilt(const Biquad& q, const std::vector<double>& x, std::size_t rest, double fs,
+                                           double fc) {
+  using Real = long double;
+  const auto pad = static_cast<std::size_t>(std::ceil(fs / fc));
+  const std::size_t n = x.size();
+  Real m_s = 0.0, m_e = 0.0;
+  for (std::size_t k = 0; k < rest; ++k) m_s += x[k];
+  for (std::size_t k = n - rest; k < n; ++k) m_e += x[k];
+  m_s /= static_cast<Real>(rest);
+  m_e /= static_cast<Real>(rest);
+  std::vector<Real> ext(pad, m_s);
+  ext.insert(ext.end(), x.begin(), x.end());
+  ext.insert(ext.end(), pad, m_e);
+  auto pass = [&](std::vector<Real>& y) {  // in place, from the steady state of y.front()
+    const Real b0 = q.b[0], b1 = q.b[1], b2 = q.b[2], a1 = q.a[1], a2 = q.a[2];
+    Real z0 = q.zi[0] * y.front(), z1 = q.zi[1] * y.front();
+    for (Real& v : y) {
+      const Real u = v;
+      v = b0 * u + z0;
+      z0 = b1 * u + z1 - a1 * v;
+      z1 = b2 * u - a2 * v;
+    }
+  };
+  pass(ext);
+  std::vector<Real> rev(ext.rbegin(), ext.rend());
+  pass(rev);
+  std::vector<double> out(n);
+  for (std::size_t k = 0; k < n; ++k) out[k] = static_cast<double>(rev[rev.size() - 1 - (pad + k)]);
+  return out;
+}
+
+}  // namespace gaitd::core::test
