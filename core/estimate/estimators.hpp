@@ -8,6 +8,7 @@
 
 #include "core/estimate/method.hpp"
 #include "core/expected.hpp"
+#include "core/numeric/rest_padded_filter.hpp"
 #include "core/types.hpp"
 
 namespace gaitd::core {
@@ -36,6 +37,11 @@ class EstimatorWorkspace {
   // Buffers are public to the estimator implementation only; treat as opaque.
   std::size_t capacity_ = 0;
   std::vector<double> buf_;
+  // OFI caches, so that a stream's steady state costs neither the padding set-up (per fc, fs) nor
+  // the arctangent blend weights (per N, β) again.
+  RestPaddedFilter ofi_filter_{};
+  std::size_t blend_n_ = 0;
+  double blend_beta_ = 0.0;
 };
 
 // Errors: kInvalidArgument for N < 2, fs ≤ 0, rest_window < 1 or > N, N > workspace capacity,

@@ -36,6 +36,7 @@ class NoiseWeightCache {
  private:
   struct Entry;
   std::vector<Entry> entries_;
+  std::vector<double> scratch_;  // adjoint work space, grown to the longest N seen
   std::size_t max_entries_;
   std::uint64_t tick_ = 0;
 };

@@ -3,3 +3,9 @@
 gaitd_test(test_numeric_integrate SOURCES test_integrate.cpp LIBS gaitd_core LABELS unit)
 gaitd_test(test_numeric_butterworth SOURCES test_butterworth.cpp LIBS gaitd_core LABELS unit)
 gaitd_test(test_numeric_rest_padded_filter SOURCES test_rest_padded_filter.cpp LIBS gaitd_core LABELS unit)
+gaitd_test(test_estimate_methods SOURCES test_estimators.cpp LIBS gaitd_core LABELS unit)
+gaitd_test(test_estimate_noise_weights SOURCES test_noise_weights.cpp LIBS gaitd_core LABELS unit)
+gaitd_test(test_estimate_noise_monte_carlo SOURCES test_noise_monte_carlo.cpp LIBS gaitd_core LABELS unit
+           TIMEOUT 1200)
+gaitd_test(test_estimate_ofi_search SOURCES test_ofi_search.cpp LIBS gaitd_core LABELS unit)
+gaitd_test(test_estimate_allocation SOURCES test_estimator_allocation.cpp LIBS gaitd_core LABELS unit)

@@ -1,12 +1,15 @@
 #pragma once
 // Signals shared by the estimator tests: the Table 2 robot stroke and literal (padding
 // materialised) reference filters.
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <numbers>
 #include <vector>
 
+#include "core/estimate/method.hpp"
 #include "core/numeric/butterworth.hpp"
+#include "core/numeric/integrate.hpp"
 #include "core/types.hpp"
 
 namespace gaitd::core::test {
@@ -89,6 +92,94 @@ inline std::vector<double> padded_filtfilt(const Biquad& q, const std::vector<do
   std::vector<double> out(n);
   for (std::size_t k = 0; k < n; ++k) out[k] = static_cast<double>(rev[rev.size() - 1 - (pad + k)]);
   return out;
+}
+
+// METHODS.md written out for one axis, with vectors and the public 1-D integration rules, as
+// slowly and literally as possible (OFI with the padding materialised).
+struct ReferenceParams {
+  double fs = 100.0;
+  std::size_t rest = 1;
+  double fc = 0.1;
+  double close = 0.1;
+  double beta = 0.1;
+};
+
+struct ReferenceResult {
+  double d = 0.0;
+  bool blended = false;
+};
+
+inline ReferenceResult reference_method(Method m, const std::vector<double>& a, const ReferenceParams& p) {
+  const std::size_t n = a.size();
+  const double h = 1.0 / p.fs;
+  const double t_total = static_cast<double>(n - 1) * h;
+  std::vector<double> v(n), d(n), tmp(n);
+  auto t_over = [&](std::size_t k) { return static_cast<double>(k) * h / t_total; };
+  auto mean = [&](const std::vector<double>& x, std::size_t from, std::size_t count) {
+    double s = 0.0;
+    for (std::size_t k = from; k < from + count; ++k) s += x[k];
+    return s / static_cast<double>(count);
+  };
+  ReferenceResult r;
+  switch (m) {
+    case Method::kCms:
+      cumulative_trapezoid(a, h, v);
+      cumulative_trapezoid(v, h, d);
+      break;
+    case Method::kLri:
+      cumulative_trapezoid(a, h, v);
+      for (std::size_t k = 0; k < n; ++k) tmp[k] = v[k] * (1.0 - t_over(k));
+      cumulative_trapezoid(tmp, h, d);
+      break;
+    case Method::kLra:
+      cumulative_trapezoid(a, h, v);
+      for (std::size_t k = 0; k < n; ++k) tmp[k] = v[k] - v[n - 1] * t_over(k);
+      cumulative_trapezoid(tmp, h, d);
+      break;
+    case Method::kMsi: {
+      cumulative_trapezoid(a, h, v);
+      const double abar = v[n - 1] / t_total;
+      for (std::size_t k = 0; k < n; ++k) tmp[k] = a[k] - abar;
+      cumulative_trapezoid(tmp, h, v);
+      cumulative_trapezoid(v, h, d);
+      break;
+    }
+    case Method::kDdi: {
+      const double a_s = mean(a, 0, p.rest), a_e = mean(a, n - p.rest, p.rest);
+      for (std::size_t k = 0; k < n; ++k) tmp[k] = a[k] - (a_s + (a_e - a_s) * t_over(k));
+      cumulative_trapezoid(tmp, h, v);
+      const double v_e = mean(v, n - p.rest, p.rest);
+      for (std::size_t k = 0; k < n; ++k) tmp[k] = v[k] - v_e * t_over(k);
+      cumulative_trapezoid(tmp, h, d);
+      break;
+    }
+    case Method::kOfi: {
+      auto q = butterworth_highpass(p.fc, p.fs);
+      const std::vector<double> af = padded_filtfilt(*q, a, p.rest, p.fs, p.fc);
+      std::vector<double> vd(n), rev(n), srev(n), vr(n);
+      cumulative_simpson(af, h, vd);
+      for (std::size_t k = 0; k < n; ++k) rev[k] = af[n - 1 - k];
+      cumulative_simpson(rev, h, srev);
+      for (std::size_t k = 0; k < n; ++k) vr[k] = -srev[n - 1 - k];
+      double peak = 0.0;
+      for (double x : vd) peak = std::max(peak, std::abs(x));
+      r.blended = std::abs(vd[n - 1]) <= p.close * peak;
+      if (r.blended) {
+        auto s = [&](double t) { return std::atan((2.0 * t - t_total) / (2.0 * p.beta * t_total)); };
+        for (std::size_t k = 0; k < n; ++k) {
+          const double t = static_cast<double>(k) * h;
+          const double w = (s(t) - s(0.0)) / (s(t_total) - s(0.0));
+          v[k] = (1.0 - w) * vd[k] + w * vr[k];
+        }
+      } else {
+        v = vd;
+      }
+      cumulative_simpson(v, h, d);
+      break;
+    }
+  }
+  r.d = d[n - 1];
+  return r;
 }
 
 }  // namespace gaitd::core::test

@@ -1,0 +1,197 @@
+// Noise model: adjoint weights against impulse responses of estimate() (c[k] = D(e_k), the slow
+// way), predicted_noise against the explicit quadratic form, and the weight cache.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "core/estimate/noise.hpp"
+#include "test_support.hpp"
+
+namespace gaitd::core {
+namespace {
+
+struct Rates {
+  double fs;
+  double fc;
+};
+
+// Impulse-response weights of axis x via estimate(); returns false if a branch differed from `blend`.
+std::vector<double> impulse_weights(Method m, std::size_t n, const EstimatorParams& p, bool blend) {
+  EstimatorWorkspace ws(n);
+  std::vector<double> c(n);
+  std::vector<Vec3> a(n, Vec3::Zero());
+  for (std::size_t k = 0; k < n; ++k) {
+    a[k].x() = 1.0;
+    auto r = estimate(m, a, p, ws);
+    EXPECT_TRUE(r);
+    c[k] = r->displacement.x();
+    if (m == Method::kOfi) {
+      EXPECT_EQ(r->ofi_blended[0], blend) << "k=" << k;
+    }
+    a[k].x() = 0.0;
+  }
+  return c;
+}
+
+double max_abs(const std::vector<double>& x) {
+  double m = 0.0;
+  for (double v : x) m = std::max(m, std::abs(v));
+  return m;
+}
+
+TEST(NoiseWeights, AdjointEqualsImpulseResponseForEveryMethodAndBranch) {
+  for (const Rates s : {Rates{100.0, 1.0}, Rates{512.0, 0.01}, Rates{120.0, 0.2}}) {
+    for (std::size_t n : {2u, 3u, 4u, 5u, 6u, 51u, 100u, 201u}) {
+      for (std::size_t rest : {std::size_t{1}, std::max<std::size_t>(1, n / 10), n}) {
+        EstimatorParams p;
+        p.fs = s.fs;
+        p.rest_window = rest;
+        p.ofi_fc = s.fc;
+        for (Method m : kAllMethods) {
+          for (bool blend : {false, true}) {
+            if (m != Method::kOfi && blend) continue;
+            // close = 1 always blends (|vd(T)| ≤ max|vd|); close = 0 blends only if vd(T) is exactly 0.
+            p.ofi_close = blend ? 1.0 : 0.0;
+            const std::vector<double> slow = impulse_weights(m, n, p, blend);
+            std::vector<double> fast(n);
+            ASSERT_TRUE(method_weights(m, n, p, blend, fast));
+            // A displacement weight is naturally O(h·T) (CMS: h·(T − t_k)); weights far below that
+            // are cancellation results (OFI on 2 samples) and are compared at that natural scale.
+            const double natural = static_cast<double>(n - 1) / (s.fs * s.fs);
+            const double tol = 1e-12 * std::max(max_abs(slow), natural);
+            for (std::size_t k = 0; k < n; ++k)
+              ASSERT_NEAR(fast[k], slow[k], tol) << method_name(m) << " blend=" << blend << " n=" << n
+                                                 << " rest=" << rest << " fc=" << s.fc << " k=" << k;
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(NoiseWeights, WeightsReproduceTheEstimateOnAStroke) {
+  // D = Σ c·a for the branch the estimator took (both OFI branches, one per axis).
+  test::Stroke stroke;
+  stroke.fs = 120.0;
+  const std::vector<Vec3> closing = stroke.acceleration();
+  stroke.decelerate = false;
+  const std::vector<Vec3> open = stroke.acceleration();
+  const std::size_t n = closing.size();
+  std::vector<Vec3> a(n);
+  std::mt19937_64 rng(2);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  for (std::size_t k = 0; k < n; ++k) a[k] = Vec3(open[k].z() + noise(rng), noise(rng), closing[k].z() + noise(rng));
+  EstimatorParams p;
+  p.fs = stroke.fs;
+  p.rest_window = stroke.margin_samples();
+  p.ofi_fc = 0.05;
+  EstimatorWorkspace ws(n);
+  for (Method m : kAllMethods) {
+    auto r = estimate(m, a, p, ws);
+    ASSERT_TRUE(r);
+    for (int l = 0; l < 3; ++l) {
+      std::vector<double> c(n);
+      ASSERT_TRUE(method_weights(m, n, p, r->ofi_blended[l], c));
+      double d = 0.0;
+      for (std::size_t k = 0; k < n; ++k) d += c[k] * a[k][l];
+      EXPECT_NEAR(d, r->displacement[l], 1e-12 + 1e-10 * std::abs(d)) << method_name(m) << " axis " << l;
+    }
+  }
+}
+
+TEST(NoiseWeights, RejectsWhatEstimateRejects) {
+  EstimatorParams p;
+  p.fs = 100.0;
+  p.rest_window = 3;
+  std::vector<double> c(10);
+  EXPECT_FALSE(method_weights(Method::kCms, 1, p, false, std::span(c).first(1)));
+  EXPECT_FALSE(method_weights(Method::kCms, 10, p, false, std::span(c).first(9)));  // wrong output size
+  p.rest_window = 11;
+  EXPECT_FALSE(method_weights(Method::kDdi, 10, p, false, c));
+  p.rest_window = 3;
+  p.ofi_fc = 60.0;
+  EXPECT_FALSE(method_weights(Method::kOfi, 10, p, true, c));
+  EXPECT_TRUE(method_weights(Method::kMsi, 10, p, false, c));  // OFI parameters do not concern MSI
+}
+
+double quadratic_form(const std::vector<double>& c, double sigma, double phi) {
+  double q = 0.0;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    for (std::size_t j = 0; j < c.size(); ++j)
+      q += c[i] * c[j] * std::pow(phi, std::abs(static_cast<double>(i) - static_cast<double>(j)));
+  return sigma * std::sqrt(q);
+}
+
+TEST(NoiseWeights, PredictedNoiseIsTheQuadraticForm) {
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> normal;
+  for (std::size_t n : {1u, 2u, 17u, 300u}) {
+    std::vector<double> c(n);
+    for (double& x : c) x = normal(rng);
+    for (double phi : {0.0, 0.3, 0.95, 0.999, -0.4}) {
+      const double expected = quadratic_form(c, 0.7, phi);
+      EXPECT_NEAR(predicted_noise(c, 0.7, phi), expected, 1e-11 * expected) << n << " " << phi;
+    }
+  }
+  EXPECT_EQ(predicted_noise({}, 1.0, 0.5), 0.0);
+  const std::vector<double> c = {1.0, 2.0};
+  EXPECT_TRUE(std::isnan(predicted_noise(c, -1.0, 0.5)));
+  EXPECT_TRUE(std::isnan(predicted_noise(c, 1.0, 1.0)));
+  EXPECT_TRUE(std::isnan(predicted_noise(c, 1.0, NAN)));
+  EXPECT_TRUE(std::isnan(predicted_noise(c, INFINITY, 0.1)));
+}
+
+TEST(NoiseWeights, RotatedNoiseCombinesIndependentAxes) {
+  std::vector<double> c(40);
+  for (std::size_t k = 0; k < c.size(); ++k) c[k] = std::sin(0.3 * static_cast<double>(k));
+  const Vec3 w(0.6, 0.0, 0.8), sigma(0.01, 0.5, 0.02), phi(0.2, 0.9, 0.7);
+  const double expected = std::sqrt(0.36 * std::pow(quadratic_form(c, 0.01, 0.2), 2) +
+                                    0.64 * std::pow(quadratic_form(c, 0.02, 0.7), 2));
+  EXPECT_NEAR(predicted_noise_rotated(c, w, sigma, phi), expected, 1e-12 * expected);
+}
+
+TEST(NoiseWeightCache, ReturnsTheWeightsAndEvictsTheLeastRecentlyUsed) {
+  EstimatorParams p;
+  p.fs = 200.0;
+  p.rest_window = 10;
+  p.ofi_fc = 0.3;
+  NoiseWeightCache cache(2);
+  auto expect_weights = [&](Method m, std::size_t n, bool blend) {
+    auto got = cache.weights(m, n, p, blend);
+    EXPECT_TRUE(got);
+    std::vector<double> c(n);
+    EXPECT_TRUE(method_weights(m, n, p, blend, c));
+    EXPECT_EQ(std::vector<double>(got->begin(), got->end()), c);
+    return got->data();
+  };
+  const double* a = expect_weights(Method::kOfi, 100, true);
+  const double* b = expect_weights(Method::kDdi, 120, false);
+  EXPECT_EQ(expect_weights(Method::kOfi, 100, true), a);  // hit: the same storage
+  expect_weights(Method::kOfi, 100, false);               // the other branch: a new key, evicts DDI
+  EXPECT_EQ(expect_weights(Method::kOfi, 100, true), a);  // still cached
+  (void)b;
+  expect_weights(Method::kDdi, 120, false);  // recomputed correctly after its eviction
+  // Parameters a method does not use are not part of its key.
+  const double* cms = expect_weights(Method::kCms, 90, false);
+  p.ofi_fc = 1.5;
+  p.rest_window = 3;
+  EXPECT_EQ(expect_weights(Method::kCms, 90, true), cms);
+}
+
+TEST(NoiseWeightCache, ReportsErrorsWithoutCachingThem) {
+  NoiseWeightCache cache(4);
+  EstimatorParams p;
+  p.fs = 100.0;
+  p.rest_window = 5;
+  p.ofi_fc = 70.0;
+  EXPECT_FALSE(cache.weights(Method::kOfi, 50, p, true));
+  EXPECT_FALSE(cache.weights(Method::kOfi, 50, p, true));
+  p.ofi_fc = 0.5;
+  EXPECT_TRUE(cache.weights(Method::kOfi, 50, p, true));
+  EXPECT_FALSE(cache.weights(Method::kCms, 1, p, false));
+}
+
+}  // namespace
+}  // namespace gaitd::core
