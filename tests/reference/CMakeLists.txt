@@ -1,0 +1,8 @@
+# Independent reference check (METHODS.md): estimate_tool runs the C++ estimators on a CSV segment,
+# methods_ref.py recomputes everything with NumPy/SciPy and compares. Skips (77) without NumPy/SciPy.
+add_executable(estimate_tool estimate_tool.cpp)
+target_link_libraries(estimate_tool PRIVATE gaitd_warnings gaitd_core CLI11::CLI11)
+find_program(GAITD_PYTHON3 python3 REQUIRED)
+add_test(NAME reference_methods
+         COMMAND ${GAITD_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/methods_ref.py --tool $<TARGET_FILE:estimate_tool>)
+set_tests_properties(reference_methods PROPERTIES LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 900)
