@@ -1,6 +1,7 @@
 #include "core/estimate/noise.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -134,11 +135,25 @@ double predicted_noise(std::span<const double> c, double sigma, double phi) {
 }
 
 double predicted_noise_rotated(std::span<const double> c, const Vec3& weights, const Vec3& sigma, const Vec3& phi) {
+  // The three sensor axes in one pass: the recursions are independent chains, so interleaving
+  // them costs little more than one (the pipeline calls this for every method of every segment).
+  std::array<double, 3> f{}, p{}, q{};
   double total = 0.0;
   for (int l = 0; l < 3; ++l) {
-    if (weights[l] == 0.0) continue;
-    const double s = predicted_noise(c, sigma[l], phi[l]);
-    total += weights[l] * weights[l] * s * s;
+    if (weights[l] == 0.0) continue;  // an axis that does not contribute (its σ, φ may be unset)
+    if (!std::isfinite(sigma[l]) || !(sigma[l] >= 0.0) || !(std::abs(phi[l]) < 1.0))
+      return std::numeric_limits<double>::quiet_NaN();
+    f[static_cast<std::size_t>(l)] = phi[l];
+  }
+  for (const double ck : c) {
+    for (std::size_t l = 0; l < 3; ++l) {
+      q[l] += ck * (ck + 2.0 * p[l]);
+      p[l] = f[l] * (p[l] + ck);
+    }
+  }
+  for (int l = 0; l < 3; ++l) {
+    const auto i = static_cast<std::size_t>(l);
+    total += weights[l] * weights[l] * sigma[l] * sigma[l] * std::max(q[i], 0.0);
   }
   return std::sqrt(total);
 }
