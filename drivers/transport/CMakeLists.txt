@@ -1,6 +1,9 @@
 target_sources(gaitd_drivers PRIVATE
   backoff.cpp
   memory_transport.cpp
+  port_enumeration.cpp
   pty_transport.cpp
   replay_transport.cpp
+  serial_transport.cpp
+  usb_transport.cpp
 )

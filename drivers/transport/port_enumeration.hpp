@@ -1,0 +1,55 @@
+#pragma once
+// What is plugged in: serial ports (libserialport, with the USB identity of USB-serial adapters and
+// the address of Bluetooth rfcomm ports) and native Xsens USB devices (libusb, 2639:00xx). Used by
+// the daemon's `port = "auto"` detection and by `gaitctl devices`; docs/devices/ports.md explains
+// the names. Matching a port to a driver family is the registry's job (DriverFactory::claims_usb).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/expected.hpp"
+
+namespace gaitd::drivers {
+
+struct PortInfo {
+  enum class Kind {
+    kSerial,  // a tty: open with SerialTransport
+    kUsb,     // a native USB device: open with UsbTransport
+  };
+  enum class Bus { kNative, kUsb, kBluetooth };
+
+  Kind kind = Kind::kSerial;
+  Bus bus = Bus::kNative;
+  std::string port;         // what a [[device]] `port` key takes: "/dev/ttyUSB0", "usb:2639:0017:03700123"
+  std::string description;  // human text: product and serial, or the kernel name
+  // USB identity (bus kUsb): 0 / empty when unknown.
+  std::uint16_t usb_vid = 0;
+  std::uint16_t usb_pid = 0;
+  std::string usb_serial;
+  std::string usb_product;
+  std::string usb_manufacturer;
+  int usb_bus = -1;
+  int usb_address = -1;
+  // Bluetooth rfcomm ports (bus kBluetooth): the remote device's address, if the kernel tells.
+  std::string bluetooth_address;
+  // The other name of the same physical device: a native MTi bound by xsens_mt is both a ttyUSB
+  // and a USB device; each entry names the other here, so auto-detection opens it only once.
+  std::string same_device_as;
+};
+
+const char* port_kind_name(PortInfo::Kind kind);
+const char* port_bus_name(PortInfo::Bus bus);
+
+// All serial ports libserialport finds (kIo if the enumeration itself fails).
+Expected<std::vector<PortInfo>> list_serial_ports();
+// Native Xsens USB devices (is_xsens_native_usb); kIo if libusb cannot enumerate.
+Expected<std::vector<PortInfo>> list_usb_devices();
+
+struct PortListing {
+  std::vector<PortInfo> ports;        // serial ports first, then USB devices, each sorted by port
+  std::vector<std::string> warnings;  // a backend that failed; the other still lists
+};
+// Both lists, cross-linked through same_device_as. Never fails as a whole.
+PortListing list_ports();
+
+}  // namespace gaitd::drivers
