@@ -2,6 +2,30 @@
 // Segmentation (METHODS.md "Segmentation"): motion (onset − margin … end + margin, where "ended"
 // needs stillness and the velocity back near zero), fixed windows, or between marks. Holds the
 // samples of the open segment in a buffer sized at construction; push() never allocates.
+//
+// Motion mode (docs/SEGMENTATION.md): with d = a − rest level, a sample is *still* when every
+// component |d_i| < still_sigma·σ (a single sample outside that band between still ones counts as
+// a noise tail); motion *starts* at the first sample with some |d_i| >
+// onset_sigma·σ, back-dated to the start of the run of non-still samples leading to it, and the
+// segment opens margin_s earlier. Velocity is tracked by a dead-band integral (components below
+// the still threshold are not integrated, so noise and small bias do not accumulate through long
+// constant-velocity phases). Motion has *ended* once margin_s of consecutive still samples follow
+// it while |v| ≤ end_velocity_fraction·peak|v| or v points against its direction at the peak
+// (a clipped pulse makes the integral overshoot zero); the segment then closes, margin_s after
+// the last moving sample. A candidate whose peak speed stays below min_speed is discarded as noise. The
+// rest level follows the data slowly between segments, so bias drift does not trigger motion.
+// Segments never exceed max_segment_s: a longer one is closed with too_long, and motion mode then
+// waits for stillness before looking for the next onset.
+//
+// Fixed mode: consecutive windows of round(window_s·fs) + 1 samples (duration window_s).
+// Marks mode: a mark at device time t closes the running segment before the first sample with
+// time ≥ t, and that sample opens the next (reported by the following push, so the closed span
+// stays valid until then). Before the first mark nothing is collected.
+//
+// Quality flags set here: gap (samples lost inside), saturated, too_long, not_at_rest (a start or
+// end rest window whose spread exceeds 2·rest_sigma·σ, i.e. rest_sigma·σ either side of the mean,
+// the same limit the calibration window uses), device_lost.
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -23,18 +47,24 @@ struct MotionSample {
 enum class SegmentEvent : std::uint8_t { kNone, kOpened, kClosed, kDiscarded };
 
 struct ClosedSegment {
-  std::span<const Vec3> acc;      // contiguous, valid until the next push()
+  std::span<const Vec3> acc;  // contiguous, valid until the next push()
   double t_start = 0.0;
   double t_end = 0.0;
-  std::uint32_t quality = 0;      // QualityFlag bits set by segmentation (gap, saturated, too_long, not_at_rest)
+  std::uint32_t quality = 0;  // QualityFlag bits set by segmentation (gap, saturated, too_long, not_at_rest)
   std::uint32_t lost_samples = 0;
-  std::size_t rest_window = 1;    // n for DDI/OFI: margin (motion) or 10 % (fixed, marks), or ddi_window_s
+  std::size_t rest_window = 1;  // n for DDI/OFI: margin (motion) or 10 % (fixed, marks), or ddi_window_s
 };
 
 class Segmenter {
  public:
-  // sigma: rest noise of the motion acceleration norm's components (m/s², from calibration).
+  // sigma: rest noise of the motion acceleration norm's components (m/s², from calibration);
+  // values below kMinSigma (or NaN) are raised to it. An unusable fs (≤ 0, not finite) or a
+  // non-positive max_segment_s makes every push() a rejected sample (rejected_samples()).
   Segmenter(const SegmentationConfig& config, std::optional<double> ddi_window_s, double fs, double sigma);
+
+  static constexpr double kMinSigma = 1e-4;  // m/s²
+  // The buffer never holds more than this many samples, whatever max_segment_s·fs asks for.
+  static constexpr std::size_t kMaxCapacity = std::size_t{1} << 20;
 
   SegmentEvent push(const MotionSample& sample);
   // After push() returned kClosed: the segment. Otherwise empty.
@@ -43,22 +73,92 @@ class Segmenter {
   double opened_at() const { return opened_at_; }
   // marks mode: a mark at device time t closes the running segment and opens the next.
   void mark(double t);
-  // The stream lost its device: an open segment is closed with kQualityDeviceLost on next push or flush.
+  // The stream lost its device: an open segment is closed with kQualityDeviceLost (kClosed; a
+  // segment of fewer than 2 samples is kDiscarded); kNone when none was open.
   SegmentEvent flush_lost();
   bool in_segment() const { return in_segment_; }
   void set_sigma(double sigma);  // after a re-calibration
 
+  double sigma() const { return sigma_; }
+  std::size_t capacity() const { return buffer_.size(); }
+  // Samples refused: non-finite acceleration (counted as lost before the next sample) or an
+  // unusable configuration.
+  std::uint64_t rejected_samples() const { return rejected_; }
+  // Marks dropped because more than kMaxPendingMarks arrived between two samples.
+  std::uint64_t dropped_marks() const { return dropped_marks_; }
+  static constexpr std::size_t kMaxPendingMarks = 16;
+
  private:
-  // Implementation state (free to change).
+  enum class State : std::uint8_t { kIdle, kMotion, kWaitStill, kWindow };
+  struct HistorySample {
+    double t = 0.0;
+    Vec3 acc = Vec3::Zero();
+    std::uint32_t lost_before = 0;
+    bool saturated = false;
+  };
+
+  SegmentEvent push_motion(const MotionSample& s);
+  SegmentEvent push_fixed(const MotionSample& s);
+  SegmentEvent push_marks(const MotionSample& s);
+  void open_with(const MotionSample& s);
+  void append(const MotionSample& s);
+  SegmentEvent close(std::uint32_t extra_quality);
+  std::size_t rest_window_for(std::size_t n) const;
+  double deviation(const Vec3& acc) const;  // max_i |acc_i − rest_i|
+  void track_rest(const Vec3& acc);
+  void count_still(double dev);
+  void integrate(const Vec3& acc);
+  void remember(const MotionSample& s);
+  void update_thresholds();
+
   SegmentationConfig config_;
   std::optional<double> ddi_window_s_;
   double fs_ = 0.0;
   double sigma_ = 0.0;
+  bool usable_ = false;
   bool in_segment_ = false;
   double opened_at_ = 0.0;
   ClosedSegment closed_;
+  State state_ = State::kIdle;
+
+  // Derived sample counts and thresholds.
+  double h_ = 0.0;
+  std::size_t margin_n_ = 0;
+  std::size_t backtrack_n_ = 0;
+  std::size_t window_n_ = 0;  // fixed mode
+  double onset_threshold_ = 0.0;
+  double still_threshold_ = 0.0;
+  double rest_limit_ = 0.0;
+  double rest_gain_ = 0.0;  // per-sample gain of the rest-level tracker
+
+  // The open segment.
   std::vector<Vec3> buffer_;
-  std::vector<unsigned char> flags_;
+  std::size_t count_ = 0;
+  double t_first_ = 0.0;
+  double t_last_ = 0.0;
+  std::uint32_t quality_ = 0;
+  std::uint32_t lost_ = 0;
+
+  // Motion detection.
+  Vec3 rest_level_ = Vec3::Zero();
+  Vec3 velocity_ = Vec3::Zero();       // dead-band integral of d
+  Vec3 peak_velocity_ = Vec3::Zero();  // velocity_ when its norm peaked
+  double peak_speed_ = 0.0;
+  std::size_t still_run_ = 0;  // consecutive still samples
+  bool previous_non_still_ = false;
+  std::vector<HistorySample> history_;  // ring of the latest samples, for the pre-onset margin
+  std::size_t history_head_ = 0;        // next write position
+  std::size_t history_fill_ = 0;
+
+  // Marks mode.
+  std::array<double, kMaxPendingMarks> marks_{};
+  std::size_t mark_count_ = 0;
+  bool stashed_ = false;
+  MotionSample stash_;
+
+  std::uint32_t pending_lost_ = 0;  // rejected samples, reported as lost before the next one
+  std::uint64_t rejected_ = 0;
+  std::uint64_t dropped_marks_ = 0;
 };
 
 }  // namespace gaitd::core

@@ -1,0 +1,354 @@
+#include "core/segment/segmenter.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/result.hpp"
+
+namespace gaitd::core {
+namespace {
+
+// Time constant of the rest-level tracker: slow against the motion (a stroke's pulses last
+// 20–170 ms and are excluded anyway), fast against bias drift (minutes).
+constexpr double kRestTau = 2.0;  // s
+// How far back a detected onset may be back-dated to where the signal left the still band.
+constexpr double kBacktrack = 0.5;  // s
+// Smallest buffer: a stashed sample plus the next one, with room to spare (marks mode).
+constexpr std::size_t kMinCapacity = 4;
+
+std::uint32_t saturating_add(std::uint32_t a, std::uint32_t b) {
+  return b > std::numeric_limits<std::uint32_t>::max() - a ? std::numeric_limits<std::uint32_t>::max() : a + b;
+}
+
+std::size_t samples_for(double seconds, double fs) {
+  const double n = std::round(seconds * fs);
+  if (!(n > 0.0)) return 0;
+  return n >= static_cast<double>(Segmenter::kMaxCapacity) ? Segmenter::kMaxCapacity : static_cast<std::size_t>(n);
+}
+
+double spread(std::span<const Vec3> window) {
+  Vec3 lo = window[0], hi = window[0];
+  for (const Vec3& a : window) {
+    lo = lo.cwiseMin(a);
+    hi = hi.cwiseMax(a);
+  }
+  return (hi - lo).maxCoeff();
+}
+
+}  // namespace
+
+Segmenter::Segmenter(const SegmentationConfig& config, std::optional<double> ddi_window_s, double fs, double sigma)
+    : config_(config), ddi_window_s_(ddi_window_s), fs_(fs) {
+  const bool finite_config =
+      std::isfinite(config.margin_s) && config.margin_s >= 0.0 && std::isfinite(config.max_segment_s) &&
+      config.max_segment_s > 0.0 &&
+      (config.mode != SegmentationMode::kFixed || (std::isfinite(config.window_s) && config.window_s > 0.0));
+  usable_ = std::isfinite(fs) && fs > 0.0 && finite_config;
+  set_sigma(sigma);
+  if (!usable_) return;
+  h_ = 1.0 / fs;
+  margin_n_ = samples_for(config.margin_s, fs);
+  backtrack_n_ = std::max<std::size_t>(1, samples_for(kBacktrack, fs));
+  const std::size_t capacity =
+      std::max(kMinCapacity, std::min(kMaxCapacity, samples_for(config.max_segment_s, fs) + 1));
+  window_n_ = std::max<std::size_t>(2, samples_for(config.window_s, fs) + 1);
+  rest_gain_ = std::min(1.0, h_ / kRestTau);
+  // All memory is taken here: push() only writes into these.
+  buffer_.assign(capacity, Vec3::Zero());
+  if (config.mode == SegmentationMode::kMotion)
+    history_.assign(std::min(capacity - 1, margin_n_ + backtrack_n_ + 1), HistorySample{});
+}
+
+void Segmenter::set_sigma(double sigma) {
+  sigma_ = std::isfinite(sigma) && sigma > kMinSigma ? sigma : kMinSigma;
+  update_thresholds();
+}
+
+void Segmenter::update_thresholds() {
+  onset_threshold_ = config_.onset_sigma * sigma_;
+  still_threshold_ = config_.still_sigma * sigma_;
+  rest_limit_ = 2.0 * config_.rest_sigma * sigma_;
+}
+
+double Segmenter::deviation(const Vec3& acc) const {
+  return (acc - rest_level_).cwiseAbs().maxCoeff();
+}
+
+void Segmenter::track_rest(const Vec3& acc) {
+  rest_level_ += rest_gain_ * (acc - rest_level_);
+}
+
+void Segmenter::integrate(const Vec3& acc) {
+  // Dead-band integral: components inside the still band are rest noise or bias, not motion.
+  const Vec3 d = acc - rest_level_;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) > still_threshold_) velocity_[a] += h_ * d[a];
+  }
+}
+
+void Segmenter::count_still(double dev) {
+  // One sample just outside the still band between still samples is a noise tail (4σ on one of
+  // three axes: ≈ 1 sample in 5000), not motion: it would otherwise delay the end by up to
+  // margin_s. Motion is two non-still samples in a row, or one beyond the onset threshold.
+  const bool non_still = !(dev < still_threshold_);
+  if (non_still && (previous_non_still_ || !(dev <= onset_threshold_))) {
+    still_run_ = 0;
+  } else {
+    ++still_run_;
+  }
+  previous_non_still_ = non_still;
+}
+
+void Segmenter::remember(const MotionSample& s) {
+  if (history_.empty()) return;
+  history_[history_head_] = HistorySample{s.t, s.acc, s.lost_before, s.saturated};
+  history_head_ = (history_head_ + 1) % history_.size();
+  history_fill_ = std::min(history_fill_ + 1, history_.size());
+}
+
+std::size_t Segmenter::rest_window_for(std::size_t n) const {
+  double w = config_.mode == SegmentationMode::kMotion ? config_.margin_s
+                                                       : 0.1 * static_cast<double>(n - 1) / fs_;  // 10 % of T
+  if (ddi_window_s_ && std::isfinite(*ddi_window_s_) && *ddi_window_s_ >= 0.0) w = *ddi_window_s_;
+  return std::clamp<std::size_t>(samples_for(w, fs_), 1, n);
+}
+
+void Segmenter::append(const MotionSample& s) {
+  buffer_[count_++] = s.acc;
+  if (count_ == 1) {
+    t_first_ = s.t;  // samples lost before the first one are outside the segment
+  } else if (s.lost_before > 0) {
+    quality_ |= kQualityGap;
+    lost_ = saturating_add(lost_, s.lost_before);
+  }
+  if (s.saturated) quality_ |= kQualitySaturated;
+  t_last_ = s.t;
+}
+
+void Segmenter::open_with(const MotionSample& s) {
+  count_ = 0;
+  quality_ = 0;
+  lost_ = 0;
+  append(s);
+  opened_at_ = s.t;
+  in_segment_ = true;
+  state_ = State::kWindow;
+}
+
+SegmentEvent Segmenter::close(std::uint32_t extra_quality) {
+  const std::span<const Vec3> acc(buffer_.data(), count_);
+  closed_.acc = acc;
+  closed_.t_start = t_first_;
+  closed_.t_end = t_last_;
+  closed_.lost_samples = lost_;
+  closed_.rest_window = rest_window_for(count_);
+  closed_.quality = quality_ | extra_quality;
+  const std::size_t n = closed_.rest_window;
+  if (spread(acc.first(n)) > rest_limit_ || spread(acc.last(n)) > rest_limit_) closed_.quality |= kQualityNotAtRest;
+  in_segment_ = false;
+  state_ = State::kIdle;
+  return SegmentEvent::kClosed;
+}
+
+SegmentEvent Segmenter::push(const MotionSample& sample) {
+  closed_ = ClosedSegment{};
+  if (!usable_) {
+    ++rejected_;
+    return SegmentEvent::kNone;
+  }
+  if (!sample.acc.allFinite() || !std::isfinite(sample.t)) {
+    // Not a sample the estimators could use: count it, and flag the hole it leaves as a gap.
+    ++rejected_;
+    pending_lost_ = saturating_add(pending_lost_, saturating_add(sample.lost_before, 1));
+    return SegmentEvent::kNone;
+  }
+  MotionSample s = sample;
+  s.lost_before = saturating_add(s.lost_before, pending_lost_);
+  pending_lost_ = 0;
+  switch (config_.mode) {
+    case SegmentationMode::kMotion:
+      return push_motion(s);
+    case SegmentationMode::kFixed:
+      return push_fixed(s);
+    case SegmentationMode::kMarks:
+      return push_marks(s);
+  }
+  return SegmentEvent::kNone;
+}
+
+SegmentEvent Segmenter::push_motion(const MotionSample& s) {
+  const double dev = deviation(s.acc);
+  remember(s);
+  const std::size_t still_needed = std::max<std::size_t>(1, margin_n_);
+  switch (state_) {
+    case State::kIdle:
+    case State::kWindow: {
+      if (!(dev > onset_threshold_)) {
+        // Between segments the rest level follows everything below the onset threshold, so a
+        // drifting bias moves it along instead of accumulating in the velocity.
+        track_rest(s.acc);
+        return SegmentEvent::kNone;
+      }
+      // Onset: back-date motion to where the signal left the still band, then keep margin_s of
+      // rest before it. history_ holds this sample as its newest entry.
+      auto back = [&](std::size_t i) -> const HistorySample& {
+        return history_[(history_head_ + history_.size() - 1 - i) % history_.size()];
+      };
+      std::size_t run = 1;
+      while (run < history_fill_ && run <= backtrack_n_ && !(deviation(back(run).acc) < still_threshold_)) ++run;
+      const std::size_t take = std::min(history_fill_, run + margin_n_);
+      count_ = 0;
+      quality_ = 0;
+      lost_ = 0;
+      velocity_ = Vec3::Zero();
+      peak_speed_ = 0.0;
+      still_run_ = 0;
+      for (std::size_t i = take; i-- > 0;) {
+        const HistorySample& hs = back(i);
+        append(MotionSample{hs.t, hs.acc, hs.lost_before, hs.saturated});
+        integrate(hs.acc);
+      }
+      peak_speed_ = velocity_.norm();
+      peak_velocity_ = velocity_;
+      previous_non_still_ = true;
+      opened_at_ = t_first_;
+      in_segment_ = true;
+      state_ = State::kMotion;
+      return SegmentEvent::kOpened;
+    }
+    case State::kMotion: {
+      append(s);
+      integrate(s.acc);
+      const double speed = velocity_.norm();
+      if (speed > peak_speed_) {
+        peak_speed_ = speed;
+        peak_velocity_ = velocity_;
+      }
+      count_still(dev);
+      if (still_run_ >= still_needed) {
+        if (peak_speed_ < config_.min_speed) {
+          in_segment_ = false;
+          state_ = State::kIdle;
+          count_ = 0;
+          return SegmentEvent::kDiscarded;
+        }
+        // Still, and the velocity is back near zero or has gone through it (reversed against its
+        // peak): the motion ended margin_s ago. The reversal case is a saturated acceleration
+        // pulse (LS at 2 g in Experiments 7–8): the clipped part is missing from the integral,
+        // so the deceleration overshoots it.
+        if (speed <= config_.end_velocity_fraction * peak_speed_ || velocity_.dot(peak_velocity_) < 0.0)
+          return close(0);
+      }
+      if (count_ == buffer_.size()) {
+        close(kQualityTooLong);
+        state_ = State::kWaitStill;
+        still_run_ = 0;
+        return SegmentEvent::kClosed;
+      }
+      return SegmentEvent::kNone;
+    }
+    case State::kWaitStill:
+      // After a too-long segment: whatever kept it open (motion or a bias step) must settle
+      // first; the rest level follows meanwhile.
+      track_rest(s.acc);
+      count_still(dev);
+      if (still_run_ >= still_needed) state_ = State::kIdle;
+      return SegmentEvent::kNone;
+  }
+  return SegmentEvent::kNone;
+}
+
+SegmentEvent Segmenter::push_fixed(const MotionSample& s) {
+  if (state_ != State::kWindow) {
+    open_with(s);
+    return SegmentEvent::kOpened;
+  }
+  append(s);
+  const std::size_t target = std::min(window_n_, buffer_.size());
+  if (count_ == target) return close(window_n_ > buffer_.size() ? kQualityTooLong : 0u);
+  return SegmentEvent::kNone;
+}
+
+SegmentEvent Segmenter::push_marks(const MotionSample& s) {
+  bool crossed = false;
+  std::size_t popped = 0;
+  while (popped < mark_count_ && marks_[popped] <= s.t) ++popped;
+  if (popped > 0) {
+    crossed = true;
+    std::copy(marks_.begin() + static_cast<std::ptrdiff_t>(popped),
+              marks_.begin() + static_cast<std::ptrdiff_t>(mark_count_), marks_.begin());
+    mark_count_ -= popped;
+  }
+  if (stashed_) {
+    stashed_ = false;
+    if (crossed) {
+      // A mark right after the stashed sample: the one-sample segment between them is empty.
+      open_with(s);
+      return SegmentEvent::kOpened;
+    }
+    open_with(stash_);
+    append(s);
+    return SegmentEvent::kOpened;
+  }
+  if (crossed) {
+    if (state_ == State::kWindow) {
+      // s belongs to the next segment; keep it aside so the closed span stays valid until the
+      // next push.
+      stash_ = s;
+      stashed_ = true;
+      if (count_ >= 2) return close(0);
+      in_segment_ = false;
+      state_ = State::kIdle;
+      count_ = 0;
+      return SegmentEvent::kDiscarded;
+    }
+    open_with(s);
+    return SegmentEvent::kOpened;
+  }
+  if (state_ != State::kWindow) return SegmentEvent::kNone;
+  append(s);
+  if (count_ == buffer_.size()) return close(kQualityTooLong);  // then wait for the next mark
+  return SegmentEvent::kNone;
+}
+
+void Segmenter::mark(double t) {
+  if (config_.mode != SegmentationMode::kMarks) return;
+  if (!std::isfinite(t) || mark_count_ == kMaxPendingMarks) {
+    ++dropped_marks_;
+    return;
+  }
+  // Keep pending marks in time order (they normally arrive in order already).
+  std::size_t i = mark_count_;
+  while (i > 0 && marks_[i - 1] > t) {
+    marks_[i] = marks_[i - 1];
+    --i;
+  }
+  marks_[i] = t;
+  ++mark_count_;
+}
+
+SegmentEvent Segmenter::flush_lost() {
+  closed_ = ClosedSegment{};
+  SegmentEvent event = SegmentEvent::kNone;
+  if (in_segment_) {
+    if (count_ >= 2) {
+      event = close(kQualityDeviceLost);
+    } else {
+      event = SegmentEvent::kDiscarded;
+      in_segment_ = false;
+      count_ = 0;
+    }
+  }
+  // The stream restarts from scratch when the device returns.
+  state_ = State::kIdle;
+  stashed_ = false;
+  history_fill_ = 0;
+  still_run_ = 0;
+  velocity_ = Vec3::Zero();
+  peak_velocity_ = Vec3::Zero();
+  pending_lost_ = 0;
+  return event;
+}
+
+}  // namespace gaitd::core

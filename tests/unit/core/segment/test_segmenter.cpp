@@ -1,0 +1,446 @@
+// Segmentation on the real chain (simulator → intrinsic → orientation → motion acceleration) and
+// on hand-made sequences: motion, fixed and marks modes, quality flags, bad input.
+#include <Eigen/Geometry>
+#include <cmath>
+#include <gtest/gtest.h>
+#include <limits>
+
+#include "core/result.hpp"
+#include "core/segment/segmenter.hpp"
+#include "tests/unit/core/segment/chain.hpp"
+
+namespace gaitd::core {
+namespace {
+
+using test::ChainOptions;
+using test::run_chain;
+using test::segment_all;
+
+const Mat3 kTilted = (Eigen::AngleAxisd(0.5, Vec3::UnitZ()) * Eigen::AngleAxisd(0.3, Vec3::UnitY()) *
+                      Eigen::AngleAxisd(-0.2, Vec3::UnitX()))
+                         .toRotationMatrix();
+
+std::size_t calib_samples(const test::Chain& c) {
+  return static_cast<std::size_t>(std::llround(c.fs));
+}
+
+struct Expect {
+  std::string profile;
+  int experiment;
+};
+
+// Every Table 2 experiment, every Table 3 profile, two mountings and three seeds: exactly one
+// segment per stroke, covering it, with the duration of stroke + 2·margin within ±0.05 s.
+TEST(SegmenterChain, OneSegmentPerStrokeOnEveryExperimentAndProfile) {
+  const SegmentationConfig config;
+  for (const char* profile : {"xs", "ls", "wr"}) {
+    for (int e = 1; e <= 8; ++e) {
+      for (const Mat3& mounting : {Mat3(Mat3::Identity()), kTilted}) {
+        for (std::uint64_t seed : {1u, 2u, 3u}) {
+          ChainOptions opt;
+          opt.profile = profile;
+          opt.scenario = "paper:exp" + std::to_string(e);
+          opt.mounting = mounting;
+          opt.seed = seed;
+          const test::Chain chain = run_chain(opt);
+          Segmenter seg(config, std::nullopt, chain.fs, chain.sigma);
+          const auto run = segment_all(seg, chain.samples, calib_samples(chain));
+          const auto& strokes = chain.scenario.strokes();
+          SCOPED_TRACE(std::string(profile) + " exp " + std::to_string(e) + " seed " + std::to_string(seed) +
+                       (mounting.isIdentity() ? " vertical" : " tilted"));
+          ASSERT_EQ(run.closed.size(), strokes.size());
+          EXPECT_EQ(run.opened, 2);
+          EXPECT_EQ(run.discarded, 0);
+          for (std::size_t i = 0; i < strokes.size(); ++i) {
+            const auto& s = run.closed[i];
+            const auto& st = strokes[i];
+            const double duration = s.t_end - s.t_start;
+            EXPECT_NEAR(duration, st.t_end - st.t_start + 2 * config.margin_s, 0.05);
+            EXPECT_NEAR(s.t_start, st.t_start - config.margin_s, 0.05);
+            EXPECT_NEAR(s.t_end, st.t_end + config.margin_s, 0.05);
+            EXPECT_EQ(s.opened_at, s.t_start);
+            EXPECT_NEAR(duration, static_cast<double>(s.samples - 1) / chain.fs, 1e-9);
+            EXPECT_EQ(s.rest_window, static_cast<std::size_t>(std::llround(config.margin_s * chain.fs)));
+            // The ±2 g sensor saturates in Experiments 7–8 (the vertical axis reads g + a).
+            const bool saturates = std::string(profile) == "ls" && e >= 7;
+            EXPECT_EQ((s.quality & kQualitySaturated) != 0, saturates);
+            EXPECT_EQ(s.quality & ~kQualitySaturated, 0u) << "flags " << s.quality;
+          }
+        }
+      }
+    }
+  }
+}
+
+// The whole paper scenario, looped twice: 16 strokes per period, each found once.
+TEST(SegmenterChain, PaperScenarioRepeated) {
+  for (const char* profile : {"xs", "ls", "wr"}) {
+    ChainOptions opt;
+    opt.profile = profile;
+    opt.scenario = "paper";
+    opt.mounting = kTilted;
+    opt.repeat = true;
+    const double period = sim::Scenario::parse("paper")->period();
+    opt.duration = 2 * period;
+    const test::Chain chain = run_chain(opt);
+    Segmenter seg(SegmentationConfig{}, std::nullopt, chain.fs, chain.sigma);
+    const auto run = segment_all(seg, chain.samples, calib_samples(chain));
+    const auto& strokes = chain.scenario.strokes();
+    ASSERT_EQ(run.closed.size(), 2 * strokes.size()) << profile;
+    for (std::size_t i = 0; i < run.closed.size(); ++i) {
+      const auto& st = strokes[i % strokes.size()];
+      const double offset = i < strokes.size() ? 0.0 : period;
+      EXPECT_LE(run.closed[i].t_start, st.t_start + offset) << profile << " " << i;
+      EXPECT_GE(run.closed[i].t_end, st.t_end + offset) << profile << " " << i;
+      EXPECT_NEAR(run.closed[i].t_end - run.closed[i].t_start, st.t_end - st.t_start + 0.1, 0.05);
+    }
+  }
+}
+
+// 60 s of rest with the full error model (bias, random walk, instability): no segment at all.
+TEST(SegmenterChain, NoSegmentInSixtySecondsOfRest) {
+  for (const char* profile : {"xs", "ls", "wr"}) {
+    for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+      ChainOptions opt;
+      opt.profile = profile;
+      opt.scenario = "static";
+      opt.mounting = seed % 2 ? kTilted : Mat3::Identity();
+      opt.seed = seed;
+      opt.duration = 61.0;
+      const test::Chain chain = run_chain(opt);
+      Segmenter seg(SegmentationConfig{}, std::nullopt, chain.fs, chain.sigma);
+      const auto run = segment_all(seg, chain.samples, calib_samples(chain));
+      EXPECT_EQ(run.opened, 0) << profile << " seed " << seed;
+      EXPECT_TRUE(run.closed.empty());
+    }
+  }
+}
+
+// A bias drifting by far more than the onset threshold over a minute is followed by the rest
+// level, not mistaken for motion.
+TEST(SegmenterChain, RestLevelFollowsBiasDrift) {
+  // No constant bias (orientation calibration would remove it); random walk and instability on.
+  auto profile = *sim::sensor_profile("ls");
+  profile.bias_sigma = 0.0;
+  auto scenario = *sim::Scenario::parse("static");
+  sim::SensorSimulator simulator(profile, scenario, Mat3::Identity(), 4);
+  // A temperature-like linear drift of 0.1–0.2 m/s² per minute on every axis, 15–25 × the onset
+  // threshold by the end.
+  const Vec3 slope = Vec3(0.2, -0.15, 0.1) / 60.0;
+  std::vector<MotionSample> samples;
+  for (int k = 0; k < 512 * 61; ++k) {
+    const sim::SimulatedSample s = simulator.next();
+    samples.push_back(MotionSample{s.t, s.specific_force - Vec3(0, 0, kStandardGravity) + slope * s.t, 0, false});
+  }
+  const double sigma = profile.info.datasheet_sigma();
+  EXPECT_GT((samples.back().acc - samples[512].acc).cwiseAbs().maxCoeff(), 6 * sigma);
+  Segmenter seg(SegmentationConfig{}, std::nullopt, 512, sigma);
+  const auto run = segment_all(seg, samples, 512);
+  EXPECT_EQ(run.opened, 0);
+}
+
+// A stroke longer than max_segment_s closes with too_long at exactly max_segment_s.
+TEST(SegmenterChain, TooLongAtMaxSegment) {
+  ChainOptions opt;
+  opt.profile = "ls";
+  opt.scenario = "paper:exp1";  // 4 s strokes
+  const test::Chain chain = run_chain(opt);
+  SegmentationConfig config;
+  config.max_segment_s = 2.0;
+  Segmenter seg(config, std::nullopt, chain.fs, chain.sigma);
+  EXPECT_EQ(seg.capacity(), 1025u);
+  const auto run = segment_all(seg, chain.samples, calib_samples(chain));
+  ASSERT_FALSE(run.closed.empty());
+  EXPECT_NE(run.closed[0].quality & kQualityTooLong, 0u);
+  EXPECT_EQ(run.closed[0].samples, 1025u);
+  EXPECT_NEAR(run.closed[0].t_end - run.closed[0].t_start, 2.0, 1e-9);
+  for (const auto& s : run.closed) EXPECT_LE(s.samples, seg.capacity());
+}
+
+// Noise-level candidates (a single spike) are discarded, not published.
+TEST(Segmenter, DiscardsCandidatesBelowMinSpeed) {
+  const double fs = 512, sigma = 0.01;
+  Segmenter seg(SegmentationConfig{}, std::nullopt, fs, sigma);
+  std::vector<MotionSample> samples(2000);
+  for (std::size_t k = 0; k < samples.size(); ++k) samples[k].t = k / fs;
+  samples[1000].acc = Vec3(0, 0, 0.5);  // 50 σ for one sample: Δv = 1 mm/s < min_speed
+  const auto run = segment_all(seg, samples);
+  EXPECT_EQ(run.opened, 1);
+  EXPECT_EQ(run.discarded, 1);
+  EXPECT_TRUE(run.closed.empty());
+  EXPECT_FALSE(seg.in_segment());
+}
+
+std::vector<MotionSample> rest_samples(std::size_t n, double fs, double t0 = 0.0) {
+  std::vector<MotionSample> s(n);
+  for (std::size_t k = 0; k < n; ++k) s[k].t = t0 + static_cast<double>(k) / fs;
+  return s;
+}
+
+TEST(Segmenter, FixedWindows) {
+  ChainOptions opt;
+  opt.profile = "xs";
+  opt.scenario = "static";
+  opt.duration = 12.0;
+  const test::Chain chain = run_chain(opt);
+  SegmentationConfig config;
+  config.mode = SegmentationMode::kFixed;
+  config.window_s = 1.0;
+  Segmenter seg(config, std::nullopt, chain.fs, chain.sigma);
+  const auto run = segment_all(seg, chain.samples, calib_samples(chain), true);
+  // 11 s of samples after calibration = 1320 samples; windows of 121.
+  ASSERT_EQ(run.closed.size(), 1320u / 121u);
+  EXPECT_EQ(run.opened, static_cast<int>(run.closed.size()) + 1);  // the last window is still open
+  for (std::size_t i = 0; i < run.closed.size(); ++i) {
+    const auto& s = run.closed[i];
+    EXPECT_EQ(s.samples, 121u);
+    EXPECT_NEAR(s.t_end - s.t_start, 1.0, 1e-9);
+    EXPECT_EQ(s.rest_window, 12u);  // 10 % of 1 s at 120 Hz
+    EXPECT_EQ(s.quality, 0u);
+    if (i > 0) {
+      EXPECT_NEAR(s.t_start, run.closed[i - 1].t_end + 1.0 / 120, 1e-9);
+    }
+    // The span is the samples themselves.
+    const std::size_t first = calib_samples(chain) + i * 121;
+    EXPECT_EQ(s.acc.front(), chain.samples[first].acc);
+    EXPECT_EQ(s.acc.back(), chain.samples[first + 120].acc);
+  }
+  // ddi_window_s overrides the 10 %.
+  Segmenter ddi(config, 0.25, chain.fs, chain.sigma);
+  const auto run2 = segment_all(ddi, chain.samples, calib_samples(chain));
+  ASSERT_FALSE(run2.closed.empty());
+  EXPECT_EQ(run2.closed[0].rest_window, 30u);
+  // A window longer than max_segment_s is cut there and flagged.
+  config.window_s = 3.0;
+  config.max_segment_s = 2.0;
+  Segmenter cut(config, std::nullopt, chain.fs, chain.sigma);
+  const auto run3 = segment_all(cut, chain.samples, calib_samples(chain));
+  ASSERT_FALSE(run3.closed.empty());
+  EXPECT_EQ(run3.closed[0].samples, 241u);
+  EXPECT_NE(run3.closed[0].quality & kQualityTooLong, 0u);
+}
+
+// A fixed window that starts or ends in motion is flagged not_at_rest.
+TEST(Segmenter, FlagsWindowsNotAtRest) {
+  ChainOptions opt;
+  opt.profile = "ls";
+  opt.scenario = "paper:exp6";  // up stroke from 2.5 s to 4.1 s
+  const test::Chain chain = run_chain(opt);
+  SegmentationConfig config;
+  config.mode = SegmentationMode::kFixed;
+  config.window_s = 0.5;
+  Segmenter seg(config, std::nullopt, chain.fs, chain.sigma);
+  const auto run = segment_all(seg, chain.samples, calib_samples(chain));
+  const auto& st = chain.scenario.strokes()[0];
+  int flagged = 0;
+  for (const auto& s : run.closed) {
+    const double rest = 0.1 * (s.t_end - s.t_start);
+    const bool start_moving = s.t_start + rest > st.t_start && s.t_start < st.t_start + 0.06;
+    const bool end_moving = s.t_end > st.t_start && s.t_end - rest < st.t_start + 0.06;
+    const auto& down = chain.scenario.strokes()[1];
+    const bool at_rest = s.t_end < st.t_start - 0.01 || (s.t_start > st.t_end + 0.3 && s.t_end < down.t_start - 0.01);
+    if (start_moving || end_moving) {
+      EXPECT_NE(s.quality & kQualityNotAtRest, 0u) << s.t_start;
+      ++flagged;
+    }
+    if (at_rest) {
+      EXPECT_EQ(s.quality & kQualityNotAtRest, 0u) << s.t_start;
+    }
+  }
+  EXPECT_GE(flagged, 1);
+}
+
+TEST(Segmenter, MarksMode) {
+  const double fs = 100;
+  SegmentationConfig config;
+  config.mode = SegmentationMode::kMarks;
+  Segmenter seg(config, std::nullopt, fs, 0.01);
+  auto samples = rest_samples(1000, fs);
+  std::vector<test::SegmentRecord> closed;
+  std::vector<double> opened;
+  int discarded = 0;
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    if (k == 100) seg.mark(1.0);    // exactly at sample 100's time: sample 100 opens
+    if (k == 300) seg.mark(2.995);  // between samples 299 and 300 (pushed before 300)
+    if (k == 500) {                 // two marks before one sample: the empty segment is skipped
+      seg.mark(5.0);
+      seg.mark(5.0);
+    }
+    if (k == 600) seg.mark(6.0);
+    if (k == 601) seg.mark(6.01);  // a one-sample segment [600]: never opened
+    if (k == 800) seg.mark(std::nan(""));
+    switch (seg.push(samples[k])) {
+      case SegmentEvent::kOpened:
+        opened.push_back(seg.opened_at());
+        break;
+      case SegmentEvent::kClosed:
+        closed.push_back({seg.closed().t_start,
+                          seg.closed().t_end,
+                          0,
+                          seg.closed().quality,
+                          seg.closed().acc.size(),
+                          seg.closed().rest_window,
+                          0,
+                          {}});
+        break;
+      case SegmentEvent::kDiscarded:
+        ++discarded;
+        break;
+      case SegmentEvent::kNone:
+        break;
+    }
+  }
+  ASSERT_EQ(closed.size(), 3u);
+  EXPECT_EQ(discarded, 0);
+  EXPECT_DOUBLE_EQ(closed[0].t_start, 1.0);
+  EXPECT_DOUBLE_EQ(closed[0].t_end, 2.99);
+  EXPECT_EQ(closed[0].samples, 200u);
+  EXPECT_EQ(closed[0].rest_window, 20u);  // 10 % of 1.99 s at 100 Hz
+  EXPECT_DOUBLE_EQ(closed[1].t_start, 3.0);
+  EXPECT_DOUBLE_EQ(closed[1].t_end, 4.99);
+  EXPECT_DOUBLE_EQ(closed[2].t_start, 5.0);
+  EXPECT_DOUBLE_EQ(closed[2].t_end, 5.99);
+  // The one-sample segment [6.0] between the marks at 6.0 and 6.01 is never opened.
+  ASSERT_EQ(opened.size(), 4u);  // 1.0, 3.0, 5.0, 6.01 (still open)
+  EXPECT_DOUBLE_EQ(opened[1], 3.0);
+  EXPECT_DOUBLE_EQ(opened[3], 6.01);
+  EXPECT_TRUE(seg.in_segment());
+  EXPECT_EQ(seg.dropped_marks(), 1u);  // the NaN
+  // A segment opened by a mark and cut by the next one after a single sample is discarded.
+  Segmenter single(config, std::nullopt, fs, 0.01);
+  single.mark(0.0);
+  single.mark(0.01);
+  EXPECT_EQ(single.push(samples[0]), SegmentEvent::kOpened);
+  EXPECT_EQ(single.push(samples[1]), SegmentEvent::kDiscarded);
+  EXPECT_EQ(single.push(samples[2]), SegmentEvent::kOpened);
+  EXPECT_DOUBLE_EQ(single.opened_at(), 0.01);
+  // Marks are ignored in other modes.
+  Segmenter motion(SegmentationConfig{}, std::nullopt, fs, 0.01);
+  motion.mark(0.5);
+  EXPECT_EQ(segment_all(motion, samples).opened, 0);
+}
+
+TEST(Segmenter, MarksOverflowAndTooLong) {
+  const double fs = 100;
+  SegmentationConfig config;
+  config.mode = SegmentationMode::kMarks;
+  config.max_segment_s = 1.0;
+  Segmenter seg(config, std::nullopt, fs, 0.01);
+  for (int i = 0; i < 20; ++i) seg.mark(0.5 + i);  // out of the 16 pending slots: 4 dropped
+  EXPECT_EQ(seg.dropped_marks(), 4u);
+  const auto run = segment_all(seg, rest_samples(300, fs));
+  // Mark 0.5 opens; 1.5 closes after 100 samples; … until the marks run out.
+  ASSERT_GE(run.closed.size(), 2u);
+  EXPECT_EQ(run.closed[0].samples, 100u);
+  EXPECT_EQ(run.closed[0].quality, 0u);
+  // Without a further mark a segment closes at max_segment_s, too_long, then waits for a mark.
+  Segmenter lone(config, std::nullopt, fs, 0.01);
+  lone.mark(0.0);
+  const auto run2 = segment_all(lone, rest_samples(500, fs));
+  ASSERT_EQ(run2.closed.size(), 1u);
+  EXPECT_EQ(run2.closed[0].samples, 101u);
+  EXPECT_NE(run2.closed[0].quality & kQualityTooLong, 0u);
+  EXPECT_FALSE(lone.in_segment());
+}
+
+// Gaps: samples lost inside a segment flag it and are counted; lost before its first sample not.
+// Non-finite samples are refused, counted and become a gap.
+TEST(Segmenter, GapsAndNonFiniteSamples) {
+  const double fs = 100;
+  SegmentationConfig config;
+  config.mode = SegmentationMode::kFixed;
+  config.window_s = 1.0;
+  Segmenter seg(config, std::nullopt, fs, 0.01);
+  auto samples = rest_samples(400, fs);
+  samples[0].lost_before = 7;    // before the first window: outside
+  samples[50].lost_before = 3;   // inside window 1
+  samples[101].lost_before = 2;  // first sample of window 2: outside
+  samples[250].acc.x() = std::nan("");
+  samples[250].lost_before = 1;  // refused: 1 + 1 lost before sample 251
+  const auto run = segment_all(seg, samples);
+  ASSERT_GE(run.closed.size(), 3u);
+  EXPECT_EQ(run.closed[0].quality, kQualityGap);
+  EXPECT_EQ(run.closed[0].lost, 3u);
+  EXPECT_EQ(run.closed[1].quality, 0u);
+  EXPECT_EQ(run.closed[1].lost, 0u);
+  EXPECT_EQ(run.closed[2].quality, kQualityGap);
+  EXPECT_EQ(run.closed[2].lost, 2u);
+  EXPECT_EQ(seg.rejected_samples(), 1u);
+}
+
+TEST(Segmenter, SaturatedSamplesFlagTheSegment) {
+  const double fs = 100;
+  SegmentationConfig config;
+  config.mode = SegmentationMode::kFixed;
+  Segmenter seg(config, std::nullopt, fs, 0.01);
+  auto samples = rest_samples(250, fs);
+  samples[150].saturated = true;
+  const auto run = segment_all(seg, samples);
+  ASSERT_EQ(run.closed.size(), 2u);
+  EXPECT_EQ(run.closed[0].quality, 0u);
+  EXPECT_EQ(run.closed[1].quality, kQualitySaturated);
+}
+
+TEST(Segmenter, DeviceLostClosesTheOpenSegment) {
+  ChainOptions opt;
+  opt.profile = "ls";
+  opt.scenario = "paper:exp6";
+  const test::Chain chain = run_chain(opt);
+  Segmenter seg(SegmentationConfig{}, std::nullopt, chain.fs, chain.sigma);
+  EXPECT_EQ(seg.flush_lost(), SegmentEvent::kNone);
+  const auto& st = chain.scenario.strokes()[0];
+  bool opened = false;
+  for (const auto& s : chain.samples) {
+    if (s.t < 1.0) continue;
+    if (seg.push(s) == SegmentEvent::kOpened) opened = true;
+    if (s.t > (st.t_start + st.t_end) / 2) break;
+  }
+  ASSERT_TRUE(opened);
+  ASSERT_TRUE(seg.in_segment());
+  ASSERT_EQ(seg.flush_lost(), SegmentEvent::kClosed);
+  EXPECT_NE(seg.closed().quality & kQualityDeviceLost, 0u);
+  EXPECT_GT(seg.closed().acc.size(), 100u);
+  EXPECT_FALSE(seg.in_segment());
+  EXPECT_EQ(seg.flush_lost(), SegmentEvent::kNone);
+  // After the loss the stream starts afresh: the down stroke is found normally.
+  const auto run = segment_all(seg, chain.samples, static_cast<std::size_t>(chain.fs * (st.t_end + 1.0)));
+  ASSERT_EQ(run.closed.size(), 1u);
+  EXPECT_EQ(run.closed[0].quality, 0u);
+}
+
+TEST(Segmenter, UnusableConfigurationRejectsSamples) {
+  for (double fs : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    Segmenter seg(SegmentationConfig{}, std::nullopt, fs, 0.01);
+    EXPECT_EQ(seg.push(MotionSample{0.0, Vec3(0, 0, 100), 0, false}), SegmentEvent::kNone);
+    EXPECT_EQ(seg.rejected_samples(), 1u);
+    EXPECT_EQ(seg.flush_lost(), SegmentEvent::kNone);
+  }
+  SegmentationConfig bad;
+  bad.max_segment_s = -1;
+  Segmenter seg(bad, std::nullopt, 100, 0.01);
+  EXPECT_EQ(seg.push(MotionSample{}), SegmentEvent::kNone);
+  EXPECT_EQ(seg.rejected_samples(), 1u);
+  // Absurd lengths are bounded, not allocated.
+  SegmentationConfig huge;
+  huge.max_segment_s = 1e12;
+  Segmenter big(huge, std::nullopt, 1000, 0.01);
+  EXPECT_EQ(big.capacity(), Segmenter::kMaxCapacity);
+}
+
+TEST(Segmenter, SigmaIsFlooredAndUpdatable) {
+  Segmenter seg(SegmentationConfig{}, std::nullopt, 100, std::nan(""));
+  EXPECT_EQ(seg.sigma(), Segmenter::kMinSigma);
+  seg.set_sigma(0.0);
+  EXPECT_EQ(seg.sigma(), Segmenter::kMinSigma);
+  seg.set_sigma(0.05);
+  EXPECT_EQ(seg.sigma(), 0.05);
+  // With σ = 0.05 the onset threshold is 0.3 m/s²: 0.2 m/s² is not motion, 0.4 is.
+  auto samples = rest_samples(300, 100);
+  for (std::size_t k = 100; k < 110; ++k) samples[k].acc = Vec3(0.2, 0, 0);
+  EXPECT_EQ(segment_all(seg, samples).opened, 0);
+  for (std::size_t k = 200; k < 210; ++k) samples[k].acc = Vec3(0.4, 0, 0);
+  EXPECT_EQ(segment_all(seg, samples).opened, 1);
+}
+
+}  // namespace
+}  // namespace gaitd::core
