@@ -14,6 +14,13 @@ namespace {
 constexpr double kRestTau = 2.0;  // s
 // How far back a detected onset may be back-dated to where the signal left the still band.
 constexpr double kBacktrack = 0.5;  // s
+// Detection sees a pulse only once it leaves the still band, so the detected onset and end lag
+// the true ones by the pulse's sub-threshold part: 3–9 ms for the paper's strokes on the 200 Hz
+// sensors, a few time constants of the exponential tail on XS's 30 Hz band limit. The segment
+// reaches this much further on both sides so that its rest windows (margin_s) hold rest only,
+// as DDI and OFI need (METHODS.md, DDI): on WR Experiment 2 the DDI RMS error drops from 8.3 %
+// to 6.1 %, its noise-model floor being 6.6 %.
+constexpr double kDetectionGuard = 0.01;  // s
 // Smallest buffer: a stashed sample plus the next one, with room to spare (marks mode).
 constexpr std::size_t kMinCapacity = 4;
 
@@ -50,6 +57,7 @@ Segmenter::Segmenter(const SegmentationConfig& config, std::optional<double> ddi
   h_ = 1.0 / fs;
   margin_n_ = samples_for(config.margin_s, fs);
   backtrack_n_ = std::max<std::size_t>(1, samples_for(kBacktrack, fs));
+  guard_n_ = samples_for(kDetectionGuard, fs);
   const std::size_t capacity =
       std::max(kMinCapacity, std::min(kMaxCapacity, samples_for(config.max_segment_s, fs) + 1));
   window_n_ = std::max<std::size_t>(2, samples_for(config.window_s, fs) + 1);
@@ -57,7 +65,7 @@ Segmenter::Segmenter(const SegmentationConfig& config, std::optional<double> ddi
   // All memory is taken here: push() only writes into these.
   buffer_.assign(capacity, Vec3::Zero());
   if (config.mode == SegmentationMode::kMotion)
-    history_.assign(std::min(capacity - 1, margin_n_ + backtrack_n_ + 1), HistorySample{});
+    history_.assign(std::min(capacity - 1, margin_n_ + guard_n_ + backtrack_n_ + 1), HistorySample{});
 }
 
 void Segmenter::set_sigma(double sigma) {
@@ -190,14 +198,14 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
         track_rest(s.acc);
         return SegmentEvent::kNone;
       }
-      // Onset: back-date motion to where the signal left the still band, then keep margin_s of
-      // rest before it. history_ holds this sample as its newest entry.
+      // Onset: back-date motion to where the signal left the still band, then keep the guard and
+      // margin_s of rest before it. history_ holds this sample as its newest entry.
       auto back = [&](std::size_t i) -> const HistorySample& {
         return history_[(history_head_ + history_.size() - 1 - i) % history_.size()];
       };
       std::size_t run = 1;
       while (run < history_fill_ && run <= backtrack_n_ && !(deviation(back(run).acc) < still_threshold_)) ++run;
-      const std::size_t take = std::min(history_fill_, run + margin_n_);
+      const std::size_t take = std::min(history_fill_, run + guard_n_ + margin_n_);
       count_ = 0;
       quality_ = 0;
       lost_ = 0;
@@ -226,7 +234,7 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
         peak_velocity_ = velocity_;
       }
       count_still(dev);
-      if (still_run_ >= still_needed) {
+      if (still_run_ >= still_needed + guard_n_) {
         if (peak_speed_ < config_.min_speed) {
           in_segment_ = false;
           state_ = State::kIdle;
@@ -234,7 +242,7 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
           return SegmentEvent::kDiscarded;
         }
         // Still, and the velocity is back near zero or has gone through it (reversed against its
-        // peak): the motion ended margin_s ago. The reversal case is a saturated acceleration
+        // peak): the motion ended guard + margin_s ago. The reversal case is a saturated acceleration
         // pulse (LS at 2 g in Experiments 7–8): the clipped part is missing from the integral,
         // so the deceleration overshoots it.
         if (speed <= config_.end_velocity_fraction * peak_speed_ || velocity_.dot(peak_velocity_) < 0.0)

@@ -7,12 +7,13 @@
 // component |d_i| < still_sigma·σ (a single sample outside that band between still ones counts as
 // a noise tail); motion *starts* at the first sample with some |d_i| >
 // onset_sigma·σ, back-dated to the start of the run of non-still samples leading to it, and the
-// segment opens margin_s earlier. Velocity is tracked by a dead-band integral (components below
+// segment opens margin_s earlier (plus a 10 ms guard for the part of the pulse inside the still
+// band, so the rest windows hold rest only). Velocity is tracked by a dead-band integral (components below
 // the still threshold are not integrated, so noise and small bias do not accumulate through long
 // constant-velocity phases). Motion has *ended* once margin_s of consecutive still samples follow
 // it while |v| ≤ end_velocity_fraction·peak|v| or v points against its direction at the peak
-// (a clipped pulse makes the integral overshoot zero); the segment then closes, margin_s after
-// the last moving sample. A candidate whose peak speed stays below min_speed is discarded as noise. The
+// (a clipped pulse makes the integral overshoot zero); the segment then closes, margin_s (plus the
+// guard) after the last moving sample. A candidate whose peak speed stays below min_speed is discarded as noise. The
 // rest level follows the data slowly between segments, so bias drift does not trigger motion.
 // Segments never exceed max_segment_s: a longer one is closed with too_long, and motion mode then
 // waits for stillness before looking for the next onset.
@@ -125,6 +126,7 @@ class Segmenter {
   double h_ = 0.0;
   std::size_t margin_n_ = 0;
   std::size_t backtrack_n_ = 0;
+  std::size_t guard_n_ = 0;   // kDetectionGuard in samples
   std::size_t window_n_ = 0;  // fixed mode
   double onset_threshold_ = 0.0;
   double still_threshold_ = 0.0;
