@@ -1,1 +1,3 @@
-gaitd_add_subdirectories()
+# Protocol messages and capture format (proto/).
+gaitd_test(test_proto_messages SOURCES test_request.cpp test_encode.cpp test_glob.cpp
+           LIBS gaitd_proto LABELS unit)
