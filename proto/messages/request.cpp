@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "proto/messages/encode.hpp"
+#include "proto/messages/json_reader.hpp"
 #include "proto/messages/json_writer.hpp"
 #include "proto/protocol_version.hpp"
 
@@ -14,103 +15,12 @@ namespace {
 
 using Json = nlohmann::json;
 
-constexpr std::size_t kMaxEchoBytes = 64;  // of a client's key or token quoted in a message
-
-std::string quote_text(std::string_view text) {
-  std::string out;
-  append_json_string(out, utf8_prefix(text, kMaxEchoBytes));
-  if (text.size() > kMaxEchoBytes) out.insert(out.size() - 1, "…");
-  return out;
-}
-
 Error bad_json(std::string message) {
   return make_error(Errc::kProtocol, std::move(message));
 }
 Error bad_arg(std::string message) {
   return make_error(Errc::kInvalidArgument, std::move(message));
 }
-
-// Builds a DOM like nlohmann's own SAX DOM parser, but refuses nesting deeper than
-// kMaxRequestDepth (before allocating it) and duplicate keys (nlohmann would silently keep the
-// last one, so {"cmd":"ping","cmd":"record"} would be ambiguous), and never throws.
-class BoundedDomBuilder final : public nlohmann::json_sax<Json> {
- public:
-  bool null() override { return put(Json(nullptr)); }
-  bool boolean(bool v) override { return put(Json(v)); }
-  bool number_integer(number_integer_t v) override { return put(Json(v)); }
-  bool number_unsigned(number_unsigned_t v) override { return put(Json(v)); }
-  bool number_float(number_float_t v, const string_t& /*text*/) override { return put(Json(v)); }
-  bool string(string_t& v) override { return put(Json(std::move(v))); }
-  bool binary(binary_t& /*v*/) override { return fail("binary values are not JSON"); }
-
-  bool start_object(std::size_t /*elements*/) override { return open(Json::object()); }
-  bool end_object() override {
-    stack_.pop_back();
-    return true;
-  }
-  bool start_array(std::size_t /*elements*/) override { return open(Json::array()); }
-  bool end_array() override {
-    stack_.pop_back();
-    return true;
-  }
-  bool key(string_t& name) override {
-    if (stack_.back()->contains(name)) return fail("duplicate key " + quote_text(name));
-    key_ = std::move(name);
-    return true;
-  }
-
-  bool parse_error(std::size_t /*position*/, const std::string& /*last_token*/,
-                   const nlohmann::detail::exception& ex) override {
-    // nlohmann's text: "[json.exception.parse_error.101] parse error at line 1, column 5: …".
-    std::string_view what = ex.what();
-    if (const auto close = what.find("] "); close != std::string_view::npos) what.remove_prefix(close + 2);
-    error_ = "malformed JSON: " + std::string(utf8_prefix(what, 200));
-    return false;
-  }
-
-  Json& root() { return root_; }
-  const std::string& error() const { return error_; }
-
- private:
-  bool fail(std::string message) {
-    error_ = std::move(message);
-    return false;
-  }
-
-  Json* insert(Json&& value) {
-    if (stack_.empty()) {
-      root_ = std::move(value);
-      return &root_;
-    }
-    Json& parent = *stack_.back();
-    if (parent.is_array()) {
-      parent.push_back(std::move(value));
-      return &parent.back();
-    }
-    Json& slot = parent[key_];
-    slot = std::move(value);
-    return &slot;
-  }
-
-  bool put(Json&& value) {
-    insert(std::move(value));
-    return true;
-  }
-
-  bool open(Json&& container) {
-    if (static_cast<int>(stack_.size()) >= kMaxRequestDepth)
-      return fail("nesting deeper than " + std::to_string(kMaxRequestDepth) + " levels");
-    stack_.push_back(insert(std::move(container)));
-    return true;
-  }
-
-  Json root_;
-  // Open containers, innermost last. Pointers stay valid: a parent gets no new element while a
-  // child is open.
-  std::vector<Json*> stack_;
-  std::string key_;
-  std::string error_;
-};
 
 // Field access with the error messages PROTOCOL.md promises ("bad_arg naming the field").
 class Fields {
@@ -368,9 +278,9 @@ Expected<Request> parse_request(std::string_view line) {
   if (line.size() >= kMaxLineBytes)
     return make_error(Errc::kOutOfRange,
                       "request longer than " + std::to_string(kMaxLineBytes) + " bytes including the newline");
-  BoundedDomBuilder builder;
-  if (!Json::sax_parse(line.begin(), line.end(), &builder)) return bad_json(builder.error());
-  const Json& root = builder.root();
+  auto parsed = parse_json_bounded(line, kMaxRequestDepth);
+  if (!parsed) return bad_json(parsed.error().message);
+  const Json& root = *parsed;
   if (!root.is_object()) return bad_json("a request must be a JSON object");
 
   Request request;
@@ -406,9 +316,9 @@ namespace gaitd::proto {
 RequestEcho peek_request_echo(std::string_view line) {
   RequestEcho echo;
   if (line.size() >= kMaxLineBytes) return echo;
-  BoundedDomBuilder builder;
-  if (!Json::sax_parse(line.begin(), line.end(), &builder)) return echo;
-  const Json& root = builder.root();
+  auto parsed = parse_json_bounded(line, kMaxRequestDepth);
+  if (!parsed) return echo;
+  const Json& root = *parsed;
   if (!root.is_object()) return echo;
   if (const auto id = root.find("id"); id != root.end()) {
     if (id->is_string() && id->get_ref<const std::string&>().size() <= kMaxIdBytes) {
