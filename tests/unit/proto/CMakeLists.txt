@@ -2,3 +2,14 @@
 gaitd_test(test_proto_messages SOURCES test_request.cpp test_encode.cpp test_glob.cpp test_examples.cpp
            LIBS gaitd_proto LABELS unit)
 gaitd_test(test_proto_capture SOURCES test_capture.cpp test_naming.cpp LIBS gaitd_proto LABELS unit)
+
+# The Python client, its example and the transcript runner, against a tiny server on a real Unix
+# socket (python3, standard library only).
+find_program(GAITD_PYTHON3 python3)
+if(GAITD_PYTHON3)
+  add_test(NAME test_proto_python_client COMMAND ${GAITD_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_python_client.py)
+else()
+  add_test(NAME test_proto_python_client COMMAND sh -c "echo 'python3 not found: skipped'; exit 77")
+endif()
+set_tests_properties(test_proto_python_client PROPERTIES LABELS unit TIMEOUT 120 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "GAITD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,52 @@
+#!/usr/bin/env python3
+"""Prints one row per segment distance gaitd publishes (proto/PROTOCOL.md "DISTANCE").
+
+    proto/python/examples/print_distances.py [--socket PATH] [--stream GLOB] [--count N]
+"""
+
+import argparse
+import os
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+import gaitd_client  # noqa: E402
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument("--socket", help="gaitd socket (default: as PROTOCOL.md resolves it)")
+    parser.add_argument("--stream", action="append", help="stream glob (repeatable; default: every stream)")
+    parser.add_argument("--count", type=int, default=0, help="stop after N distances (default: run until closed)")
+    args = parser.parse_args()
+
+    try:
+        client = gaitd_client.Client(args.socket)
+    except ConnectionError as e:
+        print("print_distances: %s" % e, file=sys.stderr)
+        return 1
+    with client:
+        print("# gaitd %s, protocol %d.%d" % (client.version.get("release", "?"), client.version["proto_major"],
+                                             client.version.get("proto_minor", 0)))
+        client.watch(["DISTANCE"], streams=args.stream)
+        print("%-28s %6s %8s %10s %9s  %s" % ("stream", "seg", "dur_s", "dist_cm", "noise_cm", "flags"))
+        seen = 0
+        for obj in client:
+            if obj.get("class") == "OVERFLOW":
+                print("# overflow: %d samples, %d others dropped" % (obj["samples"], obj["other"]), file=sys.stderr)
+            if obj.get("class") != "DISTANCE":
+                continue
+            primary = obj["estimates"].get(obj["primary"], {})
+            distance = "%10.2f" % (100 * primary["distance"]) if "distance" in primary else "%10s" % "-"
+            noise = "%9.2f" % (100 * primary["noise"]) if "noise" in primary else "%9s" % "-"
+            quality = obj["quality"]
+            flags = ",".join(quality.get("flags", [])) or ("ok" if quality["valid"] else "invalid")
+            print("%-28s %6d %8.3f %s %s  %s" % (obj["stream"], obj["segment"], obj["duration"], distance, noise, flags),
+                  flush=True)
+            seen += 1
+            if args.count and seen >= args.count:
+                break
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
