@@ -2,6 +2,8 @@
 gaitd_test(test_proto_messages SOURCES test_request.cpp test_encode.cpp test_glob.cpp test_examples.cpp
            LIBS gaitd_proto LABELS unit)
 gaitd_test(test_proto_capture SOURCES test_capture.cpp test_naming.cpp LIBS gaitd_proto LABELS unit)
+# The header-only C++ client against a server thread on a real Unix socket.
+gaitd_test(test_proto_cpp_client SOURCES test_cpp_client.cpp LIBS gaitd_proto LABELS unit concurrency)
 
 # The Python client, its example and the transcript runner, against a tiny server on a real Unix
 # socket (python3, standard library only).

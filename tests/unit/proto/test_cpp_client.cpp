@@ -1,0 +1,214 @@
+// proto/cpp/gaitd_client.hpp against a tiny in-test server on a real Unix socket. The server
+// answers with the real codec (parse_request and the encoders), so the client is tested against
+// exactly the bytes gaitd writes.
+#include <atomic>
+#include <gtest/gtest.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <thread>
+#include <unistd.h>
+
+#include "proto/cpp/gaitd_client.hpp"
+#include "proto/messages/encode.hpp"
+#include "proto/protocol_version.hpp"
+#include "tests/unit/proto/capture_test_util.hpp"
+#include "tests/unit/proto/message_fixtures.hpp"
+
+namespace gaitd::proto {
+namespace {
+
+class TinyServer {
+ public:
+  explicit TinyServer(const std::filesystem::path& dir) : path_((dir / "gaitd.sock").string()) {
+    listener_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::memcpy(addr.sun_path, path_.c_str(), path_.size() + 1);
+    EXPECT_EQ(::bind(listener_, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    EXPECT_EQ(::listen(listener_, 4), 0);
+    thread_ = std::jthread([this] { serve(); });
+  }
+  ~TinyServer() {
+    ::shutdown(listener_, SHUT_RDWR);
+    ::close(listener_);
+  }
+  const std::string& path() const { return path_; }
+
+ private:
+  static void send_all(int fd, const std::string& s) {
+    std::size_t sent = 0;
+    while (sent < s.size()) {
+      const ssize_t n = ::send(fd, s.data() + sent, s.size() - sent, MSG_NOSIGNAL);
+      if (n <= 0) return;
+      sent += static_cast<std::size_t>(n);
+    }
+  }
+
+  void serve() {
+    for (;;) {
+      const int fd = ::accept4(listener_, nullptr, nullptr, SOCK_CLOEXEC);
+      if (fd < 0) return;
+      session(fd);
+      ::close(fd);
+    }
+  }
+
+  // One connection at a time: enough for these tests.
+  void session(int fd) {
+    send_all(fd, encode_version("test-release"));
+    std::string buffer;
+    char chunk[4096];
+    for (;;) {
+      const ssize_t n = ::recv(fd, chunk, sizeof chunk, 0);
+      if (n <= 0) return;
+      buffer.append(chunk, static_cast<std::size_t>(n));
+      std::size_t newline;
+      while ((newline = buffer.find('\n')) != std::string::npos) {
+        const std::string line = buffer.substr(0, newline);
+        buffer.erase(0, newline + 1);
+        if (is_blank_line(line)) continue;
+        if (!answer(fd, line)) return;
+      }
+      if (buffer.size() >= kMaxLineBytes) {
+        send_all(fd, encode_error(ErrorCode::kTooLong, "line too long"));
+        return;
+      }
+    }
+  }
+
+  bool answer(int fd, const std::string& line) {
+    auto request = parse_request(line);
+    if (!request) {
+      send_all(fd, encode_request_error(request.error(), line));
+      return true;
+    }
+    const std::string& id = request->id;
+    if (std::holds_alternative<PingRequest>(request->body)) {
+      send_all(fd, encode_pong(id, testing::fixture_time()));
+    } else if (const auto* w = std::get_if<WatchRequest>(&request->body)) {
+      core::SegmentResult r = testing::fixture_distance();
+      send_all(fd, encode_distance(r, "mti-03700123/acc", std::nullopt));  // before the reply
+      WatchState state{w->enable,         w->classes,           w->streams,
+                       w->profile_points, w->sample_decimation, {"mti-03700123/acc"}};
+      send_all(fd, encode_watch(state, id));
+      r.segment = 18;
+      send_all(fd, encode_distance(r, "mti-03700123/acc", std::nullopt));
+    } else if (std::holds_alternative<DevicesRequest>(request->body)) {
+      const DeviceState devices[] = {testing::fixture_device()};
+      send_all(fd, encode_devices(devices, id, std::nullopt));
+    } else if (std::holds_alternative<MarkRequest>(request->body)) {
+      send_all(fd, encode_error(ErrorCode::kNoStream, "no stream matches", id, "mark"));
+    } else if (const auto* rec = std::get_if<RecordRequest>(&request->body)) {
+      RecordState state;
+      state.status = rec->action == RecordAction::kStart ? RecordStatus::kRecording : RecordStatus::kStopped;
+      state.name = rec->name;
+      send_all(fd, encode_record(state, id, std::nullopt));
+    } else if (std::holds_alternative<StatsRequest>(request->body)) {
+      send_all(fd, encode_stats(testing::fixture_stats(), id, std::nullopt));
+      return false;  // then hang up, to test the client's end of stream
+    } else {
+      send_all(fd, encode_calibrate({false, {"mti-03700123/acc"}}, id));
+    }
+    return true;
+  }
+
+  std::string path_;
+  int listener_ = -1;
+  std::jthread thread_;
+};
+
+TEST(CppClient, TalksToTheRealCodec) {
+  capture::testing::TempDir dir;
+  TinyServer server(dir.path());
+  client::Client c(server.path(), std::chrono::milliseconds(5000));
+  EXPECT_EQ(c.version()["release"], "test-release");
+  EXPECT_EQ(c.version()["proto_major"], kProtoMajor);
+
+  const auto pong = c.ping();
+  EXPECT_EQ(pong["class"], "PONG");
+  EXPECT_EQ(pong["id"], 1);
+  EXPECT_EQ(pong["time"], "2024-05-01T12:34:56.789Z");
+
+  const auto watch = c.watch({"DISTANCE"}, {"mti-*"}, 50);
+  EXPECT_EQ(watch["class"], "WATCH");
+  EXPECT_EQ(watch["classes"], nlohmann::json::array({"DISTANCE"}));
+  EXPECT_EQ(watch["streams"], nlohmann::json::array({"mti-*"}));
+  EXPECT_EQ(watch["profile"], 50);
+  EXPECT_TRUE(c.has_pending());
+  const auto first = c.read();  // arrived before the WATCH reply, kept in order
+  EXPECT_EQ(first["class"], "DISTANCE");
+  EXPECT_EQ(first["segment"], 17);
+  EXPECT_EQ(c.read()["segment"], 18);
+
+  const auto devices = c.devices();
+  ASSERT_EQ(devices.size(), 1u);
+  EXPECT_EQ(devices[0]["state"], "reconnecting");
+
+  try {
+    c.mark("trial 3");
+    ADD_FAILURE() << "mark should have thrown";
+  } catch (const client::Error& e) {
+    EXPECT_EQ(e.code(), "no_stream");
+    EXPECT_EQ(e.reply()["cmd"], "mark");
+    EXPECT_EQ(e.reply()["id"], 4);  // ping 1, watch 2, devices 3, mark 4
+  }
+  EXPECT_EQ(c.calibrate({}, true)["class"], "CALIBRATE");
+  EXPECT_EQ(c.record_start("s01")["state"], "recording");
+  EXPECT_EQ(c.record_stop()["state"], "stopped");
+  EXPECT_THROW(c.send({{"cmd", "mark"}, {"label", std::string(kMaxLineBytes, 'x')}}), std::invalid_argument);
+
+  const auto stats = c.stats();
+  EXPECT_EQ(stats["devices"][0]["device"], "mti-03700123");
+  EXPECT_THROW(c.read(), client::ConnectionClosed);
+}
+
+TEST(CppClient, RefusesMissingDaemonAndOtherMajor) {
+  capture::testing::TempDir dir;
+  try {
+    client::Client c((dir.path() / "absent.sock").string());
+    ADD_FAILURE() << "connected to nothing";
+  } catch (const client::ConnectionError& e) {
+    EXPECT_NE(std::string(e.what()).find("absent.sock"), std::string::npos);
+  }
+  // A server whose banner is not VERSION 1.x is refused.
+  const std::string path = (dir.path() / "v2.sock").string();
+  const int listener = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  ASSERT_EQ(::bind(listener, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  ASSERT_EQ(::listen(listener, 1), 0);
+  std::jthread server([listener] {
+    const int fd = ::accept(listener, nullptr, nullptr);
+    const std::string banner = "{\"class\":\"VERSION\",\"release\":\"x\",\"proto_major\":2,\"proto_minor\":0}\n";
+    (void)!::write(fd, banner.data(), banner.size());
+    char c;
+    (void)!::read(fd, &c, 1);
+    ::close(fd);
+  });
+  try {
+    client::Client c(path, std::chrono::milliseconds(5000));
+    ADD_FAILURE() << "accepted protocol 2";
+  } catch (const client::ConnectionError& e) {
+    EXPECT_NE(std::string(e.what()).find("2.x"), std::string::npos) << e.what();
+  }
+  server.join();
+  ::close(listener);
+}
+
+TEST(CppClient, DefaultSocketPath) {
+  EXPECT_EQ(client::default_socket_path("/x.sock"), "/x.sock");
+  ::setenv("GAITD_SOCKET", "/env.sock", 1);
+  EXPECT_EQ(client::default_socket_path(), "/env.sock");
+  ::unsetenv("GAITD_SOCKET");
+  capture::testing::TempDir dir;
+  ::setenv("XDG_RUNTIME_DIR", dir.path().c_str(), 1);
+  EXPECT_EQ(client::default_socket_path(), client::kSystemSocket);
+  std::filesystem::create_directory(dir.path() / "gaitd");
+  capture::testing::write_bytes(dir.path() / "gaitd" / "gaitd.sock", {});
+  EXPECT_EQ(client::default_socket_path(), (dir.path() / "gaitd" / "gaitd.sock").string());
+  ::unsetenv("XDG_RUNTIME_DIR");
+}
+
+}  // namespace
+}  // namespace gaitd::proto
