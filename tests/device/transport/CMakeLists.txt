@@ -2,6 +2,7 @@
 # libserialport and libusb backends under umockdev.
 gaitd_test(test_backoff SOURCES test_backoff.cpp LIBS gaitd_drivers LABELS device)
 gaitd_test(test_replay_transport SOURCES test_replay_transport.cpp LIBS gaitd_drivers LABELS device)
+gaitd_test(test_port_names SOURCES test_port_names.cpp LIBS gaitd_drivers LABELS device)
 
 # umockdev-backed tests: re-exec themselves under the umockdev preload with the modem-line shim
 # (umockdev_main.cpp); skip with 77 where umockdev is missing.
