@@ -4,4 +4,5 @@ target_sources(gaitd_drivers PRIVATE
   xbus.cpp
   mtdata2.cpp
   mtdata.cpp
-  messages.cpp)
+  messages.cpp
+  session.cpp)
