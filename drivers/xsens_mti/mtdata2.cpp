@@ -97,6 +97,7 @@ Mtdata2Status parse_mtdata2(std::span<const std::uint8_t> payload, Mtdata2Data& 
       case xdi::kAcceleration:
         ok = read_vec3(body, size, id, out.acc);
         out.fields |= kFieldAcceleration;
+        out.acc_xdi = id;
         break;
       case xdi::kFreeAcceleration:
         ok = read_vec3(body, size, id, out.free_acc);
@@ -109,10 +110,12 @@ Mtdata2Status parse_mtdata2(std::span<const std::uint8_t> payload, Mtdata2Data& 
       case xdi::kRateOfTurn:
         ok = read_vec3(body, size, id, out.gyro);
         out.fields |= kFieldRateOfTurn;
+        out.gyro_xdi = id;
         break;
       case xdi::kMagneticField:
         ok = read_vec3(body, size, id, out.mag);
         out.fields |= kFieldMagneticField;
+        out.mag_xdi = id;
         break;
       case xdi::kTemperature: {
         const auto precision = static_cast<Precision>(id & xdi::kPrecisionMask);

@@ -73,6 +73,10 @@ struct Mtdata2Data {
   std::uint8_t status_byte = 0;
   std::uint64_t device_id = 0;
   std::uint32_t skipped_packets = 0;  // packets skipped: unknown XDIs or known ones we do not use
+  // The full XDIs (with their format bits) the vectors came in, so a stream can tell a format change.
+  std::uint16_t acc_xdi = 0;
+  std::uint16_t gyro_xdi = 0;
+  std::uint16_t mag_xdi = 0;
 };
 
 enum class Mtdata2Status : std::uint8_t {

@@ -214,8 +214,45 @@ void XsensSession::handle_out(const Frame& frame) {
   }
 }
 
+bool XsensSession::plausible(const Frame& frame) const {
+  // A frame whose header bits were flipped can still pass the 8-bit checksum (two flips of one bit
+  // position cancel). State changes must not follow such a frame: their messages have fixed sizes.
+  switch (frame.mid) {
+    case mid::kGoToConfigAck:
+    case mid::kGoToMeasurementAck:
+    case mid::kWakeUp:
+    case mid::kResetAck:
+      return frame.payload.empty();
+    case mid::kError:
+      return !frame.payload.empty() && frame.payload.size() <= 6;  // code 0x28 has 5 more bytes
+    default:
+      return true;
+  }
+}
+
+bool XsensSession::accept_data_kind(OutputKind kind) {
+  if (kind_ == kind || kind_ == OutputKind::kUnknown) {
+    other_kind_streak_ = 0;
+    set_kind(kind);
+    return true;
+  }
+  // One data frame of the other family inside an established stream is a corrupted MID; a real
+  // change of device (a concatenated file) shows several in a row.
+  if (++other_kind_streak_ < kReanchorAfter) {
+    ++session_bad_length_;
+    return false;
+  }
+  other_kind_streak_ = 0;
+  set_kind(kind);
+  return true;
+}
+
 void XsensSession::handle_in(const Frame& frame, std::int64_t host_ns) {
   const auto& p = frame.payload;
+  if (!plausible(frame)) {
+    ++session_bad_length_;
+    return;
+  }
   switch (frame.mid) {
     case mid::kMtData2:
       handle_mtdata2(frame, host_ns);
@@ -291,6 +328,8 @@ void XsensSession::handle_in(const Frame& frame, std::int64_t host_ns) {
       else if (p.empty() && pending_mode_)
         mode_ = *pending_mode_;
       pending_mode_.reset();
+      // OutputMode exists on the legacy MTi (deprecated on Mk4, xbus.md §2)
+      if (kind_ == OutputKind::kUnknown) set_kind(OutputKind::kLegacy);
       update_legacy_layout();
       if (!streams_.empty()) update_stream();
       break;
@@ -300,6 +339,7 @@ void XsensSession::handle_in(const Frame& frame, std::int64_t host_ns) {
       else if (p.empty() && pending_settings_)
         settings_ = *pending_settings_;
       pending_settings_.reset();
+      if (kind_ == OutputKind::kUnknown) set_kind(OutputKind::kLegacy);
       update_legacy_layout();
       if (!streams_.empty()) update_stream();
       break;
@@ -323,6 +363,7 @@ void XsensSession::handle_in(const Frame& frame, std::int64_t host_ns) {
     case mid::kOutputConfigurationAck:
       if (auto entries = parse_output_configuration(p)) {
         output_configuration_ = std::move(*entries);
+        acc_xdi_ = gyro_xdi_ = mag_xdi_ = 0;  // formats may have changed
         configured_rate_hz_ = 0.0;
         ticks_per_sample_ = 0;
         for (const OutputEntry& e : output_configuration_) {
@@ -369,6 +410,7 @@ void XsensSession::reanchor(std::int64_t host_ns) {
     pending_valid_ = false;
     emit_mtdata2(pending_, pending_host_ns_);
   }
+  acc_xdi_ = gyro_xdi_ = mag_xdi_ = 0;
   if (!timing_.anchored) return;
   // Device time of the next run continues after the last sample; the gap is the host time that
   // passed (at least one sample period, so t stays strictly increasing in replays without host time).
@@ -410,8 +452,10 @@ bool XsensSession::advance_timing(bool has_ticks, std::uint32_t fine, bool has_c
   }
 
   std::int64_t dt = -1;  // ticks since the previous message (−1: not comparable)
-  bool ok = true;
-  if (has_ticks && t.have_ticks) {
+  // Timestamps configured once are in every message (xbus.md §2): one without them lost its XDI to
+  // a corruption the checksum did not see.
+  bool ok = (has_ticks || !t.have_ticks) && (has_counter || !t.have_counter);
+  if (ok && has_ticks && t.have_ticks) {
     if (has_coarse && t.have_coarse) {
       // xbus.md §3: big timestamp = coarse + (fine mod 10000)/10000; immune to fine wraps.
       dt = (std::int64_t{coarse} * 10000 + fine % 10000) - (std::int64_t{t.last_coarse} * 10000 + t.last_fine % 10000);
@@ -425,7 +469,7 @@ bool XsensSession::advance_timing(bool has_ticks, std::uint32_t fine, bool has_c
     if (dt <= 0 || dt > kMaxForwardTicks) ok = false;
   }
   std::int64_t dc = -1;
-  if (has_counter && t.have_counter) dc = static_cast<std::uint16_t>(counter - t.last_counter);
+  if (ok && has_counter && t.have_counter) dc = static_cast<std::uint16_t>(counter - t.last_counter);
 
   std::uint64_t steps = 1;
   const std::uint32_t tps = ticks_per_sample_;
@@ -485,7 +529,7 @@ void XsensSession::handle_mtdata2(const Frame& frame, std::int64_t host_ns) {
     ++session_bad_length_;
     return;
   }
-  set_kind(OutputKind::kMtData2);
+  if (!accept_data_kind(OutputKind::kMtData2)) return;
   if (link_ == LinkState::kConfigRequested || link_ == LinkState::kConfig) {
     ++ignored_in_config_;
     return;
@@ -528,10 +572,36 @@ void XsensSession::handle_mtdata2(const Frame& frame, std::int64_t host_ns) {
   emit_mtdata2(d, host_ns);
 }
 
+bool XsensSession::same_formats(const Mtdata2Data& d) {
+  // The device keeps each output's format until it is reconfigured: a vector arriving in another
+  // precision is a flipped format bit (with a compensating flip elsewhere), not data.
+  auto check = [](std::uint16_t seen, std::uint16_t& established) {
+    if (seen == 0) return true;
+    if (established == 0) established = seen;
+    return seen == established;
+  };
+  if (check(d.acc_xdi, acc_xdi_) && check(d.gyro_xdi, gyro_xdi_) && check(d.mag_xdi, mag_xdi_)) {
+    format_streak_ = 0;
+    return true;
+  }
+  // Several in a row: the formats really changed (e.g. files of two recordings concatenated).
+  if (++format_streak_ < kReanchorAfter) return false;
+  format_streak_ = 0;
+  acc_xdi_ = d.acc_xdi;
+  gyro_xdi_ = d.gyro_xdi;
+  mag_xdi_ = d.mag_xdi;
+  return true;
+}
+
 void XsensSession::emit_mtdata2(const Mtdata2Data& d, std::int64_t host_ns) {
   core::RawSample s;
   s.stream = 0;
   s.host_ns = host_ns;
+  if (!same_formats(d)) {
+    ++inconsistent_;
+    ++session_bad_length_;
+    return;
+  }
   if (!advance_timing(d.fields & kFieldSampleTimeFine, d.sample_time_fine, d.fields & kFieldSampleTimeCoarse,
                       d.sample_time_coarse, d.fields & kFieldPacketCounter, d.packet_counter, host_ns, s)) {
     ++inconsistent_;
@@ -573,7 +643,7 @@ void XsensSession::handle_mtdata(const Frame& frame, std::int64_t host_ns) {
     ++session_bad_length_;
     return;
   }
-  set_kind(OutputKind::kLegacy);
+  if (!accept_data_kind(OutputKind::kLegacy)) return;
   if (link_ == LinkState::kConfigRequested || link_ == LinkState::kConfig) {
     ++ignored_in_config_;
     return;

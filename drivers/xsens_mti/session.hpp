@@ -87,10 +87,13 @@ class XsensSession final : public Session {
     int inconsistent_streak = 0;
   };
 
+  bool plausible(const Frame& frame) const;
+  bool accept_data_kind(OutputKind kind);
   void handle_in(const Frame& frame, std::int64_t host_ns);
   void handle_out(const Frame& frame);
   void handle_mtdata2(const Frame& frame, std::int64_t host_ns);
   void handle_mtdata(const Frame& frame, std::int64_t host_ns);
+  bool same_formats(const Mtdata2Data& d);
   void emit_mtdata2(const Mtdata2Data& d, std::int64_t host_ns);
   // Advances the timing state by one message; false if the message contradicts it (rejected).
   bool advance_timing(bool has_ticks, std::uint32_t fine, bool has_coarse, std::uint32_t coarse, bool has_counter,
@@ -133,6 +136,11 @@ class XsensSession final : public Session {
   std::vector<OutputEntry> output_configuration_;
   double configured_rate_hz_ = 0.0;
   std::uint32_t ticks_per_sample_ = 0;
+  int other_kind_streak_ = 0;
+  std::uint16_t acc_xdi_ = 0;  // established formats (0 = not seen yet)
+  std::uint16_t gyro_xdi_ = 0;
+  std::uint16_t mag_xdi_ = 0;
+  int format_streak_ = 0;
   bool interleaved_ = false;  // MTData2 messages without acceleration share the packet counter (GNSS)
   bool seen_gyro_ = false;
   bool seen_mag_ = false;
