@@ -5,4 +5,9 @@ target_sources(gaitd_drivers PRIVATE
   mtdata2.cpp
   mtdata.cpp
   messages.cpp
-  session.cpp)
+  session.cpp
+  driver.cpp
+  emulator.cpp
+  factory.cpp)
+# The "xsens" component logger (STYLE.md rule 9), used on handshake paths only.
+target_link_libraries(gaitd_drivers PRIVATE spdlog::spdlog)

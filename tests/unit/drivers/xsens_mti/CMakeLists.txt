@@ -6,3 +6,7 @@ gaitd_test(test_xsens_session
   SOURCES test_session.cpp
   LIBS gaitd_drivers
   LABELS unit)
+gaitd_test(test_xsens_driver
+  SOURCES test_driver.cpp test_emulator.cpp
+  LIBS gaitd_drivers
+  LABELS unit)

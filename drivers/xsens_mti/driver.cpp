@@ -1,0 +1,344 @@
+#include "drivers/xsens_mti/driver.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <spdlog/spdlog.h>
+
+#include "drivers/xsens_mti/mtdata.hpp"
+#include "drivers/xsens_mti/mtdata2.hpp"
+#include "drivers/xsens_mti/xbus.hpp"
+
+namespace gaitd::drivers::xsens {
+
+namespace {
+
+// The component logger (STYLE.md rule 9); the daemon may register "xsens" with its own sinks.
+std::shared_ptr<spdlog::logger> logger() {
+  if (auto existing = spdlog::get("xsens")) return existing;
+  return spdlog::default_logger();
+}
+
+std::string seconds(std::int64_t ns) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f s", double(ns) * 1e-9);
+  return text;
+}
+
+std::string hex_mid(std::uint8_t m) {
+  char text[48];
+  const char* name = message_name(m);
+  std::snprintf(text, sizeof text, "%s (0x%02X)", name ? name : "message", m);
+  return text;
+}
+
+bool is_link_error(const Error& e) {
+  return e.code == Errc::kClosed || e.code == Errc::kIo;
+}
+
+}  // namespace
+
+XsensDriver::XsensDriver(const DeviceConfig& config, SessionSink& sink, const core::Clock& clock, DriverTiming timing)
+    : config_(config), clock_(clock), timing_(timing), session_(sink, SessionOptions{}) {
+  session_.set_observer(this);
+}
+
+XsensDriver::~XsensDriver() {
+  session_.set_observer(nullptr);
+}
+
+void XsensDriver::on_frame(const Frame& frame) {
+  if (frame.mid == mid::kWakeUp) wakeup_seen_ = true;
+  if (awaited_.mid != 0 && frame.mid == awaited_.mid && !awaited_.got) {
+    awaited_.got = true;
+    awaited_.payload.assign(frame.payload.begin(), frame.payload.end());
+  } else if (awaited_.mid != 0 && frame.mid == mid::kError && !awaited_.got) {
+    awaited_.error = true;
+    awaited_.payload.assign(frame.payload.begin(), frame.payload.end());
+  }
+}
+
+Error XsensDriver::fail(Errc code, const std::string& what) const {
+  return make_error(code, "xsens-mti on " + port_ + ": " + what);
+}
+
+std::string XsensDriver::received_summary() const {
+  const DecodeStats& s = session_.stats();
+  char text[160];
+  std::snprintf(text, sizeof text, " (received %llu bytes: %llu valid frames, %llu bytes rejected)",
+                static_cast<unsigned long long>(s.bytes), static_cast<unsigned long long>(s.frames),
+                static_cast<unsigned long long>(s.rejected_bytes));
+  return text;
+}
+
+Expected<void> XsensDriver::send(Transport& transport, std::uint8_t m, std::span<const std::uint8_t> payload) {
+  const std::vector<std::uint8_t> frame = make_frame(m, payload);
+  auto written = transport.write(frame);
+  if (!written) return fail(written.error().code, "cannot send " + hex_mid(m) + ": " + written.error().message);
+  session_.on_bytes_out(frame);
+  return {};
+}
+
+Expected<bool> XsensDriver::pump(Transport& transport, std::int64_t deadline_ns) {
+  for (;;) {
+    if (wakeup_seen_) {
+      wakeup_seen_ = false;
+      // WakeUpAck within 500 ms keeps a freshly powered device in Config (xbus.md §2).
+      if (answer_wakeup_)
+        if (auto sent = send(transport, mid::kWakeUpAck); !sent) return sent.error();
+    }
+    if (awaited_.got || awaited_.error) return true;
+    const std::int64_t now = clock_.now_ns();
+    if (now >= deadline_ns) return false;
+    auto n = transport.read(buffer_, std::min(deadline_ns - now, timing_.read_chunk_ns));
+    if (!n) return fail(n.error().code, "link lost: " + n.error().message);
+    if (*n > 0) session_.on_bytes_in(std::span<const std::uint8_t>(buffer_.data(), *n), clock_.now_ns());
+  }
+}
+
+Expected<std::vector<std::uint8_t>> XsensDriver::request(Transport& transport, std::uint8_t m,
+                                                         std::span<const std::uint8_t> payload, std::uint8_t reply) {
+  for (int attempt = 0; attempt < timing_.request_attempts; ++attempt) {
+    awaited_ = Awaited{reply, false, false, {}};
+    if (auto sent = send(transport, m, payload); !sent) return sent.error();
+    auto came = pump(transport, clock_.now_ns() + timing_.reply_timeout_ns);
+    if (!came) return came.error();
+    if (awaited_.got) {
+      awaited_.mid = 0;
+      return std::move(awaited_.payload);
+    }
+    if (awaited_.error) {
+      awaited_.mid = 0;
+      return fail(Errc::kProtocol, hex_mid(m) + " answered " + describe_error(awaited_.payload));
+    }
+  }
+  awaited_.mid = 0;
+  char what[64];
+  std::snprintf(what, sizeof what, " in %d attempts of ", timing_.request_attempts);
+  return fail(Errc::kTimeout, "no " + hex_mid(reply) + " after " + hex_mid(m) + what +
+                                  seconds(timing_.reply_timeout_ns) + received_summary());
+}
+
+Expected<void> XsensDriver::detect_baud(Transport& transport) {
+  if (config_.baud != 0) {
+    if (auto set = transport.set_baud(config_.baud); !set)
+      return fail(set.error().code, "cannot set " + std::to_string(config_.baud) + " baud: " + set.error().message);
+    baud_ = config_.baud;
+    return {};
+  }
+  // xbus.md §5: the host should try several rates. A rate is right once the device answers
+  // GoToConfig or at least two valid frames (a streaming device that ignores GoToConfig) arrive.
+  std::string tried;
+  for (std::uint32_t baud : kBaudCandidates) {
+    if (auto set = transport.set_baud(baud); !set)
+      return fail(set.error().code, "cannot set " + std::to_string(baud) + " baud: " + set.error().message);
+    transport.flush_input();
+    const std::uint64_t frames_before = session_.stats().frames;
+    const std::int64_t deadline = clock_.now_ns() + timing_.baud_probe_ns;
+    awaited_ = Awaited{mid::kGoToConfigAck, false, false, {}};
+    while (clock_.now_ns() < deadline) {
+      if (auto sent = send(transport, mid::kGoToConfig); !sent) return sent.error();
+      auto came = pump(transport, std::min(deadline, clock_.now_ns() + timing_.goto_config_retry_ns));
+      if (!came) return came.error();
+      if (awaited_.got || session_.stats().frames >= frames_before + 2) {
+        in_config_ = awaited_.got;
+        awaited_.mid = 0;
+        baud_ = baud;
+        return {};
+      }
+      awaited_.error = false;
+    }
+    tried += (tried.empty() ? "" : ", ") + std::to_string(baud);
+  }
+  awaited_.mid = 0;
+  return fail(Errc::kTimeout, "no valid Xbus frame at " + tried + " baud (" + seconds(timing_.baud_probe_ns) +
+                                  " each)" + received_summary());
+}
+
+Expected<void> XsensDriver::go_to_config(Transport& transport) {
+  if (in_config_) return {};
+  // GoToConfig every 100 ms while reading on: a streaming device queues the ack behind its data.
+  // Some devices ignore it until a Reset; after the Reset it is acked about 1.7 s later (xbus.md §5).
+  for (int phase = 0; phase < 2; ++phase) {
+    if (phase == 1) {
+      used_reset_ = true;
+      logger()->warn("xsens-mti on {}: no GoToConfigAck within {}; sending Reset (xbus.md §5)", port_,
+                     seconds(timing_.goto_config_budget_ns));
+      if (auto sent = send(transport, mid::kReset); !sent) return sent.error();
+    }
+    const std::int64_t deadline =
+        clock_.now_ns() + (phase == 0 ? timing_.goto_config_budget_ns : timing_.after_reset_budget_ns);
+    awaited_ = Awaited{mid::kGoToConfigAck, false, false, {}};
+    while (clock_.now_ns() < deadline) {
+      if (auto sent = send(transport, mid::kGoToConfig); !sent) return sent.error();
+      auto came = pump(transport, std::min(deadline, clock_.now_ns() + timing_.goto_config_retry_ns));
+      if (!came) {
+        if (phase == 1 && came.error().code == Errc::kClosed)
+          return fail(Errc::kClosed,
+                      "the device vanished after Reset (a native-USB MTi re-enumerates, xbus.md §5): reconnect");
+        return came.error();
+      }
+      if (awaited_.got) {
+        awaited_.mid = 0;
+        in_config_ = true;
+        return {};
+      }
+      awaited_.error = false;  // an Error to GoToConfig is not an answer: keep trying
+    }
+  }
+  awaited_.mid = 0;
+  return fail(Errc::kTimeout, "no GoToConfigAck (0x31) to GoToConfig every " + seconds(timing_.goto_config_retry_ns) +
+                                  " for " + seconds(timing_.goto_config_budget_ns) + ", nor for " +
+                                  seconds(timing_.after_reset_budget_ns) + " after Reset" + received_summary());
+}
+
+Expected<void> XsensDriver::configure_mtdata2(Transport& transport, bool& unsupported) {
+  unsupported = false;
+  const double rate = config_.rate_hz > 0.0 ? config_.rate_hz : 400.0;
+  const double whole = std::round(rate);
+  if (whole != rate || whole < 1 || whole > 400 || 400 % static_cast<int>(whole) != 0)
+    return fail(Errc::kInvalidArgument, "rate = " + std::to_string(rate) +
+                                            ": MTData2 devices output at rates that divide 400 Hz "
+                                            "(1, 2, 4, 5, 8, 10, 16, 20, 25, 40, 50, 80, 100, 200, 400)");
+  const auto hz = static_cast<std::uint16_t>(whole);
+  std::vector<OutputEntry> entries = {
+      {xdi::kPacketCounter, 0xFFFF}, {xdi::kSampleTimeFine, 0xFFFF}, {xdi::kAcceleration, hz}};
+  if (want_gyro_) entries.push_back({xdi::kRateOfTurn, hz});
+  // The magnetometer's maximum output rate is 100 Hz ([LLCP] Table 16).
+  if (want_mag_) entries.push_back({xdi::kMagneticField, std::min<std::uint16_t>(hz, 100)});
+  entries.push_back({xdi::kStatusWord, 0xFFFF});
+  auto ack = request(transport, mid::kOutputConfiguration, serialize_output_configuration(entries),
+                     mid::kOutputConfigurationAck);
+  if (!ack) {
+    unsupported = awaited_.error && !awaited_.payload.empty() && awaited_.payload[0] == 0x04;
+    return ack.error();
+  }
+  if (auto applied = parse_output_configuration(*ack)) {
+    for (const OutputEntry& e : *applied)
+      if ((e.xdi & xdi::kTypeMask) == xdi::kAcceleration && e.frequency != hz)
+        logger()->warn("xsens-mti on {}: asked for {} Hz, the device applied {} Hz", port_, hz, e.frequency);
+  }
+  return {};
+}
+
+Expected<void> XsensDriver::configure_legacy(Transport& transport) {
+  const double rate = config_.rate_hz > 0.0 ? config_.rate_hz : 100.0;
+  const double period = std::round(115200.0 / rate);  // units of 1/115200 s (xbus.md §2 SetPeriod)
+  if (!(period >= 225 && period <= 65535))
+    return fail(Errc::kInvalidArgument, "rate = " + std::to_string(rate) + ": the legacy MTi samples at 1.76–512 Hz");
+  if (std::abs(115200.0 / period - rate) > 1e-9 * rate)
+    logger()->warn("xsens-mti on {}: {} Hz is not a whole period; the device runs at {:.4f} Hz", port_, rate,
+                   115200.0 / period);
+  std::vector<std::uint8_t> payload;
+  put_u16(payload, output_mode::kCalibrated);
+  if (auto r = request(transport, mid::kOutputMode, payload, mid::kOutputModeAck); !r) return r.error();
+  std::uint32_t settings = output_settings::kTimestampSampleCounter;  // float32, NWU, acc/gyr/mag
+  if (!want_gyro_) settings |= output_settings::kNoGyr;
+  if (!want_mag_) settings |= output_settings::kNoMag;
+  payload.clear();
+  put_u32(payload, settings);
+  if (auto r = request(transport, mid::kOutputSettings, payload, mid::kOutputSettingsAck); !r) return r.error();
+  payload.clear();
+  put_u16(payload, static_cast<std::uint16_t>(period));
+  if (auto r = request(transport, mid::kPeriod, payload, mid::kPeriodAck); !r) return r.error();
+  if (session_.skip_factor() != 0) {
+    payload.clear();
+    put_u16(payload, 0);
+    if (auto r = request(transport, mid::kOutputSkipFactor, payload, mid::kOutputSkipFactorAck); !r) return r.error();
+  }
+  return {};
+}
+
+Expected<void> XsensDriver::start(Transport& transport) {
+  port_ = transport.describe();
+  in_config_ = false;
+  used_reset_ = false;
+  wakeup_seen_ = false;
+  answer_wakeup_ = true;
+  struct Done {
+    bool& flag;
+    ~Done() { flag = false; }
+  } done{answer_wakeup_};
+
+  if (config_.output != "auto" && config_.output != "mtdata2" && config_.output != "legacy")
+    return fail(Errc::kInvalidArgument, "output = '" + config_.output + "' (expected auto, mtdata2 or legacy)");
+  if (!(config_.rate_hz >= 0.0) || !std::isfinite(config_.rate_hz))
+    return fail(Errc::kInvalidArgument, "rate must be a positive number of Hz");
+  if (!config_.sensors.empty()) {
+    want_gyro_ = want_mag_ = false;
+    for (const std::string& s : config_.sensors) {
+      if (s == "gyr" || s == "gyro")
+        want_gyro_ = true;
+      else if (s == "mag")
+        want_mag_ = true;
+      else if (s != "acc")
+        return fail(Errc::kInvalidArgument, "sensors: unknown sensor '" + s + "' (acc, gyr, mag)");
+    }
+  }
+
+  if (auto r = detect_baud(transport); !r) return r;
+  if (auto r = go_to_config(transport); !r) return r;
+  auto id = request(transport, mid::kReqDid, {}, mid::kDeviceId);
+  if (!id) return id.error();
+  // Product code, firmware and hardware version are informative: a device that does not know a
+  // request (Error 0x04) is still usable.
+  for (auto [req, rep] :
+       {std::pair{mid::kReqProductCode, mid::kProductCode}, std::pair{mid::kReqFwRev, mid::kFirmwareRev},
+        std::pair{mid::kReqHardwareVersion, mid::kHardwareVersion}}) {
+    auto r = request(transport, req, {}, rep);
+    if (!r && is_link_error(r.error())) return r.error();
+    if (!r) logger()->info("{}", r.error().message);
+  }
+  if (auto r = request(transport, mid::kReqConfiguration, {}, mid::kConfiguration); !r) return r.error();
+
+  const std::uint64_t device_id = session_.device_id().value_or(0);
+  bool legacy = config_.output == "legacy" || (config_.output == "auto" && is_legacy_device_id(device_id));
+  if (!legacy) {
+    bool unsupported = false;
+    auto r = configure_mtdata2(transport, unsupported);
+    if (!r && !(unsupported && config_.output == "auto")) return r;
+    legacy = !r;  // the device does not know SetOutputConfiguration: a legacy MTi
+  }
+  if (legacy)
+    if (auto r = configure_legacy(transport); !r) return r;
+  if (auto r = request(transport, mid::kGoToMeasurement, {}, mid::kGoToMeasurementAck); !r) return r.error();
+  in_config_ = false;
+  const DeviceInfo& info = session_.device();
+  logger()->info("xsens-mti on {}: {} {} firmware {} at {} baud, {} {:g} Hz{}", port_,
+                 info.product.empty() ? "MTi" : info.product, info.id, info.firmware.empty() ? "?" : info.firmware,
+                 baud_, legacy ? "MTData" : "MTData2", session_.rate_hz(), used_reset_ ? " (after Reset)" : "");
+  return {};
+}
+
+Expected<void> XsensDriver::stream(Transport& transport, const std::atomic<bool>& stop) {
+  const double rate = session_.rate_hz();
+  const std::int64_t silence =
+      std::max(timing_.min_silence_ns, rate > 0.0 ? static_cast<std::int64_t>(10e9 / rate) : std::int64_t{0});
+  std::uint64_t samples = session_.stats().samples;
+  std::int64_t last_sample_ns = clock_.now_ns();
+  while (!stop.load(std::memory_order_acquire)) {
+    auto n = transport.read(buffer_, timing_.read_chunk_ns);
+    if (!n) return fail(n.error().code, "link lost while streaming: " + n.error().message);
+    const std::int64_t now = clock_.now_ns();
+    if (*n > 0) session_.on_bytes_in(std::span<const std::uint8_t>(buffer_.data(), *n), now);
+    if (session_.stats().samples != samples) {
+      samples = session_.stats().samples;
+      last_sample_ns = now;
+    } else if (now - last_sample_ns > silence) {
+      return fail(Errc::kTimeout, "no sample for " + seconds(now - last_sample_ns) + received_summary());
+    }
+  }
+  return {};
+}
+
+void XsensDriver::halt(Transport& transport) {
+  // Best effort and non-blocking: leave the device in Config so it stops streaming.
+  const std::vector<std::uint8_t> frame = make_frame(mid::kGoToConfig);
+  if (transport.write(frame)) session_.on_bytes_out(frame);
+}
+
+std::unique_ptr<Driver> make_driver(const DeviceConfig& config, SessionSink& sink, const core::Clock& clock) {
+  return std::make_unique<XsensDriver>(config, sink, clock);
+}
+
+}  // namespace gaitd::drivers::xsens

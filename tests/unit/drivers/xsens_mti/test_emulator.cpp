@@ -1,0 +1,301 @@
+// XsensEmulator on its own, decoded by XsensSession: the power-up rule, state machine, replies
+// (Configuration layout, output-configuration echo, errors), precisions, and the fault model.
+#include <cmath>
+#include <gtest/gtest.h>
+
+#include "drivers/xsens_mti/emulator.hpp"
+#include "drivers/xsens_mti/session.hpp"
+#include "xsens_test_util.hpp"
+
+namespace gaitd::drivers::xsens {
+namespace {
+
+using namespace test;  // NOLINT(google-build-using-namespace)
+
+constexpr std::int64_t kMs = 1'000'000;
+
+// Drives an emulator by hand and decodes what it sends.
+struct Bench {
+  explicit Bench(EmulatorConfig config, XsensEmulatorOptions options = {}) : session(sink, {}) {
+    options.on_sent = [this](const SentSample& s) { truth.push_back(s); };
+    std::string why;
+    emulator = XsensEmulator::create(config, std::move(options), &why);
+    EXPECT_NE(emulator, nullptr) << why;
+  }
+  void host(std::uint8_t m, const Bytes& payload = {}) {
+    const Bytes frame = make_frame(m, payload);
+    session.on_bytes_out(frame);
+    emulator->on_host_bytes(frame, now);
+  }
+  // Runs the device until `until_ns` and decodes everything it sent.
+  Bytes run(std::int64_t until_ns) {
+    Bytes out;
+    emulator->advance(now, out);  // the first call powers the device up
+    while (now < until_ns) {
+      now = std::min(until_ns, std::max(now + 1, emulator->next_event_ns()));
+      emulator->advance(now, out);
+    }
+    session.on_bytes_in(out, now);
+    return out;
+  }
+  std::vector<Frame> frames_of(const Bytes& bytes) {
+    frames.clear();
+    payloads.clear();
+    Framer framer;
+    framer.push(bytes, [&](const Frame& f) {
+      payloads.emplace_back(f.payload.begin(), f.payload.end());
+      frames.push_back(f);
+    });
+    for (std::size_t i = 0; i < frames.size(); ++i) frames[i].payload = payloads[i];
+    return frames;
+  }
+  RecordingSink sink;
+  XsensSession session;
+  std::unique_ptr<XsensEmulator> emulator;
+  std::vector<SentSample> truth;
+  std::int64_t now = 0;
+  std::vector<Frame> frames;
+  std::vector<Bytes> payloads;
+};
+
+EmulatorConfig config(const char* model, const char* scenario = "static") {
+  EmulatorConfig c;
+  c.model = model;
+  c.scenario = scenario;
+  return c;
+}
+
+TEST(XsensEmulator, PowerUpWithoutAckEntersMeasurementAfter500ms) {
+  Bench b(config("mti-100"));
+  auto frames = b.frames_of(b.run(499 * kMs));
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0].mid, mid::kWakeUp);
+  EXPECT_FALSE(b.emulator->measuring());
+  frames = b.frames_of(b.run(1000 * kMs));
+  EXPECT_TRUE(b.emulator->measuring());
+  // The MTi-100 announces Configuration and its eMTS (extended length) before the data (xbus.md §5).
+  ASSERT_GE(frames.size(), 3u);
+  EXPECT_EQ(frames[0].mid, mid::kConfiguration);
+  EXPECT_EQ(frames[0].payload.size(), 118u);
+  EXPECT_EQ(frames[1].mid, mid::kEmtsData);
+  EXPECT_EQ(frames[1].payload.size(), 1320u);
+  EXPECT_EQ(frames[2].mid, mid::kMtData2);
+  // 100 Hz IMU defaults (DeltaQ, DeltaV, MagneticField): the session derives acceleration from DeltaV.
+  EXPECT_EQ(b.sink.samples.size(), 50u);
+  EXPECT_EQ(b.sink.streams.back().accel.rate_hz, 100.0);
+  EXPECT_EQ(b.sink.streams.back().name, device_name(b.emulator->device_id()) + "/acc");
+  EXPECT_NEAR(b.sink.samples.back().acc.z(), core::kStandardGravity, 0.1);
+  EXPECT_EQ(b.session.stats().rejected_bytes, 0u);
+}
+
+TEST(XsensEmulator, WakeUpAckKeepsItInConfig) {
+  Bench b(config("mti-legacy"));
+  b.run(10 * kMs);
+  b.host(mid::kWakeUpAck);
+  auto frames = b.frames_of(b.run(2000 * kMs));
+  EXPECT_TRUE(frames.empty());
+  EXPECT_FALSE(b.emulator->measuring());
+  b.host(mid::kReqConfiguration);  // tells the session the output mode (nothing else would)
+  b.host(mid::kGoToMeasurement);
+  frames = b.frames_of(b.run(2100 * kMs));
+  ASSERT_FALSE(frames.empty());
+  EXPECT_EQ(frames[0].mid, mid::kConfiguration);
+  EXPECT_EQ(frames[1].mid, mid::kGoToMeasurementAck);
+  EXPECT_EQ(frames.back().mid, mid::kMtData);
+  // Legacy defaults: quaternion + sample counter, 18 bytes (xbus.md §4), which carries no acceleration.
+  EXPECT_EQ(frames.back().payload.size(), 18u);
+  EXPECT_TRUE(b.sink.samples.empty());
+  ASSERT_EQ(b.sink.messages.size(), 1u);
+  EXPECT_NE(b.sink.messages[0].find("no acceleration"), std::string::npos) << b.sink.messages[0];
+}
+
+TEST(XsensEmulator, AnswersRequestsAndRejectsWhatItDoesNotKnow) {
+  Bench b(config("mti-legacy"));
+  b.run(10 * kMs);
+  b.host(mid::kGoToConfig);
+  b.host(mid::kReqDid);
+  b.host(mid::kReqFwRev);
+  b.host(mid::kPeriod, Bytes{0x00, 0x64});      // 100 < 225: invalid period
+  b.host(mid::kOutputConfiguration);            // MTData2 request on a legacy MTi
+  b.host(mid::kOutputMode, Bytes{0x00, 0x12});  // position output: an MTi-G feature
+  b.host(mid::kReqConfiguration);
+  auto frames = b.frames_of(b.run(20 * kMs));
+  std::vector<std::uint8_t> mids;
+  for (const auto& f : frames) mids.push_back(f.mid);
+  EXPECT_EQ(mids, (std::vector<std::uint8_t>{mid::kGoToConfigAck, mid::kDeviceId, mid::kFirmwareRev, mid::kError,
+                                             mid::kError, mid::kError, mid::kConfiguration}));
+  EXPECT_EQ(frames[2].payload.size(), 3u);  // legacy firmware revision
+  EXPECT_EQ(b.sink.messages,
+            (std::vector<std::string>{"Error 0x03 (invalid period)", "Error 0x04 (invalid / unimplemented message)",
+                                      "Error 0x21 (invalid parameter)"}));
+  auto c = Configuration::parse(frames[6].payload);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_EQ(c->device_id, b.emulator->device_id());
+  EXPECT_EQ(c->period, 1152);
+  EXPECT_EQ(c->output_mode, output_mode::kOrientation);
+  EXPECT_EQ(c->data_length, 18u);
+  EXPECT_EQ(b.session.device().id, device_name(b.emulator->device_id()));
+}
+
+TEST(XsensEmulator, OutputConfigurationEchoesTheAppliedValues) {
+  Bench b(config("mti-100"));
+  b.run(10 * kMs);
+  b.host(mid::kGoToConfig);
+  const std::vector<OutputEntry> asked = {{xdi::kPacketCounter, 10},   {xdi::kAcceleration, 1000},
+                                          {xdi::kRateOfTurn, 300},     {xdi::kMagneticField, 400},
+                                          {xdi::kTemperature, 0xFFFF}, {xdi::kStatusWord, 0}};
+  b.host(mid::kOutputConfiguration, serialize_output_configuration(asked));
+  b.host(mid::kOutputConfiguration, serialize_output_configuration(std::vector<OutputEntry>{{0x2010, 100}}));
+  auto frames = b.frames_of(b.run(20 * kMs));
+  ASSERT_EQ(frames.size(), 3u);
+  ASSERT_EQ(frames[1].mid, mid::kOutputConfigurationAck);
+  auto applied = parse_output_configuration(frames[1].payload);
+  ASSERT_TRUE(applied.has_value());
+  const std::vector<std::uint16_t> expected = {0xFFFF, 400, 200, 100, 1, 0xFFFF};
+  for (std::size_t i = 0; i < expected.size(); ++i) EXPECT_EQ((*applied)[i].frequency, expected[i]) << i;
+  EXPECT_EQ(frames[2].mid, mid::kError);  // quaternion output is not emulated: output config error
+  EXPECT_EQ(frames[2].payload[0], 0x35);
+  EXPECT_EQ(b.emulator->output_rate_hz(), 400.0);
+}
+
+TEST(XsensEmulator, EveryPrecisionDecodesToTheValuesSent) {
+  for (std::uint16_t precision : {0, 1, 2, 3}) {
+    Bench b(config("mti-100", "paper:exp3"));
+    b.run(10 * kMs);
+    b.host(mid::kGoToConfig);
+    const std::vector<OutputEntry> entries = {{xdi::kPacketCounter, 0xFFFF},
+                                              {xdi::kSampleTimeFine, 0xFFFF},
+                                              {static_cast<std::uint16_t>(xdi::kAcceleration | precision), 200},
+                                              {static_cast<std::uint16_t>(xdi::kRateOfTurn | precision), 200},
+                                              {static_cast<std::uint16_t>(xdi::kMagneticField | precision), 100}};
+    b.host(mid::kOutputConfiguration, serialize_output_configuration(entries));
+    b.host(mid::kGoToMeasurement);
+    b.run(4000 * kMs);
+    ASSERT_GT(b.sink.samples.size(), 700u) << precision;
+    std::size_t j = 0;
+    while (b.truth[j].counter != b.sink.samples[0].counter) ++j;
+    for (std::size_t i = 0; i < b.sink.samples.size(); ++i, ++j) {
+      ASSERT_EQ(b.sink.samples[i].acc, b.truth[j].acc) << precision << " " << i;
+      ASSERT_EQ(b.sink.samples[i].gyro, b.truth[j].gyro) << precision << " " << i;
+      EXPECT_DOUBLE_EQ(b.sink.samples[i].t, 0.005 * double(i));
+    }
+    EXPECT_EQ(b.sink.streams.back().accel.rate_hz, 200.0);
+  }
+}
+
+TEST(XsensEmulator, SampleTimeFineWrapsAfterADay) {
+  XsensEmulatorOptions options;
+  options.sample_time_fine_start = 864000000u - 2000u;  // 0.2 s before the wrap
+  Bench b(config("mti-100"), options);
+  b.run(10 * kMs);
+  b.host(mid::kGoToConfig);
+  b.host(mid::kOutputConfiguration,
+         serialize_output_configuration(std::vector<OutputEntry>{
+             {xdi::kPacketCounter, 0xFFFF}, {xdi::kSampleTimeFine, 0xFFFF}, {xdi::kAcceleration, 400}}));
+  b.host(mid::kGoToMeasurement);
+  b.run(1000 * kMs);
+  ASSERT_GT(b.sink.samples.size(), 350u);
+  bool wrapped = false;
+  for (std::size_t i = 1; i < b.truth.size(); ++i)
+    wrapped |= b.truth[i].sample_time_fine < b.truth[i - 1].sample_time_fine;
+  EXPECT_TRUE(wrapped);
+  for (std::size_t i = 0; i < b.sink.samples.size(); ++i) EXPECT_DOUBLE_EQ(b.sink.samples[i].t, 0.0025 * double(i));
+  EXPECT_EQ(b.session.stats().lost_samples, 0u);
+}
+
+TEST(XsensEmulator, DroppedAndTruncatedFramesAreCountedAsLost) {
+  EmulatorConfig c = config("mti-legacy");
+  c.faults.drop_probability = 0.05;
+  c.faults.truncate_probability = 0.05;
+  c.faults.seed = 7;
+  Bench b(c);
+  b.run(10 * kMs);
+  b.host(mid::kWakeUpAck);
+  b.host(mid::kOutputMode, Bytes{0x00, 0x02});
+  b.host(mid::kOutputSettings, Bytes{0x00, 0x00, 0x00, 0x01});
+  b.host(mid::kGoToMeasurement);
+  b.run(20'000 * kMs);
+  std::size_t faulty = 0, last_faulty_run = 0, run = 0;
+  for (const SentSample& s : b.truth) {
+    const bool bad = s.dropped || s.truncated;
+    faulty += bad;
+    run = bad ? run + 1 : 0;
+    last_faulty_run = std::max(last_faulty_run, run);
+  }
+  ASSERT_GT(faulty, 100u);
+  // Every sample the session emitted is one that was sent intact, and the others are counted.
+  std::size_t emitted = 0;
+  for (const core::RawSample& s : b.sink.samples) {
+    const SentSample& t = b.truth.at(s.counter);
+    EXPECT_FALSE(t.dropped || t.truncated) << s.counter;
+    EXPECT_EQ(s.acc, t.acc);
+    ++emitted;
+  }
+  // A frame cut short can hide the next one until the framer gives up on it, so allow a frame lost
+  // behind a truncation; the total is exact: emitted + lost = sent.
+  EXPECT_EQ(emitted + b.session.stats().lost_samples,
+            b.sink.samples.back().counter - b.sink.samples.front().counter + 1);
+  EXPECT_LE(b.session.stats().lost_samples, faulty + b.session.stats().bad_checksum);
+}
+
+TEST(XsensEmulator, BitFlipsNeverYieldAWrongSampleUnlessTheChecksumIsBlind) {
+  EmulatorConfig c = config("mti-100", "paper:exp5");
+  c.faults.bit_flip_rate = 1e-3;
+  c.faults.seed = 11;
+  Bench b(c);
+  b.run(10 * kMs);
+  b.host(mid::kWakeUpAck);
+  b.host(mid::kOutputConfiguration,
+         serialize_output_configuration(std::vector<OutputEntry>{{xdi::kPacketCounter, 0xFFFF},
+                                                                 {xdi::kSampleTimeFine, 0xFFFF},
+                                                                 {xdi::kAcceleration, 400},
+                                                                 {xdi::kRateOfTurn, 400},
+                                                                 {xdi::kMagneticField, 100},
+                                                                 {xdi::kStatusWord, 0xFFFF}}));
+  b.host(mid::kGoToMeasurement);
+  b.run(30'000 * kMs);
+  std::size_t corrupted = 0, blind = 0;
+  for (const SentSample& s : b.truth) corrupted += s.corrupted, blind += s.checksum_blind;
+  ASSERT_GT(corrupted, 2000u);
+  std::size_t wrong = 0, wrong_blind = 0;
+  for (const core::RawSample& s : b.sink.samples) {
+    ASSERT_NE(s.flags & core::kCounterValid, 0u);
+    const SentSample& t = b.truth.at(s.counter);
+    const bool gyro_ok = !(s.flags & core::kGyroValid) || s.gyro == t.gyro;
+    const bool mag_ok = !(s.flags & core::kMagValid) || (t.has_mag && s.mag == t.mag);
+    if (s.acc != t.acc || !gyro_ok || !mag_ok || std::abs(s.t - 0.0025 * double(s.counter)) > 1e-9) {
+      ++wrong;
+      wrong_blind += t.checksum_blind;
+      EXPECT_TRUE(t.checksum_blind) << "counter " << s.counter << " t " << s.t << " acc " << s.acc.transpose()
+                                    << " sent " << t.acc.transpose();
+    }
+  }
+  // The 8-bit additive checksum cannot see two flips of the same bit position in opposite
+  // directions (or two bit-7 flips); only such frames may give a wrong sample.
+  EXPECT_EQ(wrong, wrong_blind);
+  EXPECT_LE(wrong, blind);
+  EXPECT_EQ(b.sink.samples.size() + b.session.stats().lost_samples,
+            b.sink.samples.back().counter - b.sink.samples.front().counter + 1);
+  RecordProperty("corrupted", static_cast<int>(corrupted));
+  RecordProperty("checksum_blind", static_cast<int>(blind));
+  RecordProperty("wrong", static_cast<int>(wrong));
+}
+
+TEST(XsensEmulator, UnknownModelAndBadRatesAreRefused) {
+  std::string why;
+  EXPECT_EQ(XsensEmulator::create(config("mti-7"), {}, &why), nullptr);
+  EXPECT_NE(why.find("mti-7"), std::string::npos);
+  EmulatorConfig c = config("mti-100");
+  c.rate_hz = 120;
+  EXPECT_EQ(XsensEmulator::create(c, {}, &why), nullptr);
+  c = config("mti-legacy");
+  c.rate_hz = 120;
+  EXPECT_NE(XsensEmulator::create(c, {}, &why), nullptr);
+  c.serial = "not-hex";
+  EXPECT_EQ(XsensEmulator::create(c, {}, &why), nullptr);
+  c = config("mti-legacy", "nonsense");
+  EXPECT_EQ(XsensEmulator::create(c, {}, &why), nullptr);
+}
+
+}  // namespace
+}  // namespace gaitd::drivers::xsens
