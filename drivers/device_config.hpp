@@ -23,6 +23,9 @@ struct DeviceConfig {
 
 // Hints for decoding a raw byte stream without a handshake (`gaitctl decode`, `analyze --driver`).
 struct SessionOptions {
+  // The port or file the bytes come from, as the live driver saw it (capture metadata): devices that
+  // do not report a serial derive their id from it (Shimmer3 BtStream), so a replay names streams alike.
+  std::string source;
   // Shimmer3: the inquiry response as the device sent it (with or without the leading FF ack).
   std::vector<std::uint8_t> shimmer_inquiry;
   std::string shimmer_imu = "lsm303dlhc";      // "lsm303dlhc" | "lsm303ahtr"
