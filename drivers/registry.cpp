@@ -6,10 +6,10 @@ namespace gaitd::drivers {
 
 // One line per device family (each defines its factory in its own folder).
 // extern const DriverFactory kXsensMtiFactory;
-// extern const DriverFactory kShimmer3Factory;
+extern const DriverFactory kShimmer3Factory;
 
 namespace {
-constexpr std::array<const DriverFactory*, 0> kFactories = {};
+constexpr std::array<const DriverFactory*, 1> kFactories = {&kShimmer3Factory};
 }  // namespace
 
 std::span<const DriverFactory* const> driver_factories() { return kFactories; }

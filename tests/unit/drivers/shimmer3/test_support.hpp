@@ -1,6 +1,7 @@
 #pragma once
 // Helpers shared by the Shimmer3 unit tests: a recording sink, hex parsing and a data-packet writer
 // that lays out channels exactly as docs/reference/shimmer3.md §4 says (independently of the codec).
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -43,6 +44,9 @@ inline std::vector<std::uint8_t> concat(std::initializer_list<std::vector<std::u
 
 struct RecordingSink final : SessionSink {
   std::map<std::size_t, core::StreamInfo> streams;
+  // Optional: set *stop once this many samples arrived (ends Driver::stream in tests).
+  std::atomic<bool>* stop = nullptr;
+  std::size_t stop_after = 0;
   std::size_t stream_events = 0;
   std::vector<core::RawSample> samples;
   std::vector<std::string> messages;
@@ -51,7 +55,10 @@ struct RecordingSink final : SessionSink {
     streams[index] = s;
     ++stream_events;
   }
-  void on_sample(const core::RawSample& sample) override { samples.push_back(sample); }
+  void on_sample(const core::RawSample& sample) override {
+    samples.push_back(sample);
+    if (stop != nullptr && samples.size() >= stop_after) stop->store(true);
+  }
   void on_device_info(const DeviceInfo& i) override { info = i; }
   void on_device_message(std::string_view text) override { messages.emplace_back(text); }
   std::vector<core::RawSample> of(std::size_t stream) const {

@@ -1,0 +1,43 @@
+// The Shimmer3 entry of the driver registry (drivers/registry.cpp lists it).
+#include <memory>
+
+#include "drivers/registry.hpp"
+#include "drivers/shimmer3/driver.hpp"
+#include "drivers/shimmer3/emulator.hpp"
+#include "drivers/shimmer3/session.hpp"
+
+namespace gaitd::drivers {
+
+namespace {
+
+std::unique_ptr<Session> make_shimmer3_session(SessionSink& sink, const SessionOptions& options) {
+  return std::make_unique<shimmer3::Shimmer3Session>(sink, options);
+}
+
+std::unique_ptr<Driver> make_shimmer3_driver(const DeviceConfig& config, SessionSink& sink, const core::Clock& clock) {
+  return std::make_unique<shimmer3::Shimmer3Driver>(config, sink, clock);
+}
+
+std::unique_ptr<Emulator> make_shimmer3_emulator(const EmulatorConfig& config) {
+  Expected<std::unique_ptr<shimmer3::Shimmer3Emulator>> emulator = shimmer3::Shimmer3Emulator::create(config);
+  if (!emulator) return nullptr;
+  return std::move(*emulator);
+}
+
+// No USB device is claimed. A Shimmer3 streams over Bluetooth SPP (/dev/rfcommN, which is not
+// USB). Its dock is an FTDI FT2232-style adapter (two ttys: bootloader and device) whose UART
+// speaks the '$'-framed dock protocol, not the streaming protocol (shimmer3.md §6.1), and the
+// FTDI VID:PID (0403:6010 / 0403:6001) is shared by countless unrelated adapters: claiming it
+// would make auto-detection open other people's devices.
+bool shimmer3_claims_usb(std::uint16_t /*vid*/, std::uint16_t /*pid*/) {
+  return false;
+}
+
+}  // namespace
+
+extern const DriverFactory kShimmer3Factory;
+const DriverFactory kShimmer3Factory = {
+    "shimmer3", &make_shimmer3_session, &make_shimmer3_driver, &make_shimmer3_emulator, &shimmer3_claims_usb,
+};
+
+}  // namespace gaitd::drivers
