@@ -39,6 +39,7 @@ Expected<bool> RawFileFeed::next(FeedRecord& record) {
     record.driver = driver_;
     record.port = path_;
     record.options = options_;
+    if (record.options.source.empty()) record.options.source = path_;
     return true;
   }
   record.kind = FeedRecord::Kind::kBytesIn;

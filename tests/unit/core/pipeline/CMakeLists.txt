@@ -1,0 +1,2 @@
+gaitd_test(test_stream_pipeline SOURCES test_stream_pipeline.cpp LIBS gaitd_core LABELS unit)
+gaitd_test(test_pipeline_engine SOURCES test_pipeline_engine.cpp LIBS gaitd_core LABELS "unit;concurrency")

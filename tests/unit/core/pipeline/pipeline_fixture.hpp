@@ -1,0 +1,65 @@
+#pragma once
+// Simulated streams for pipeline tests: the core simulator quantised the way a Shimmer3 LN
+// accelerometer sends counts (shimmer3.md §5.3 defaults), so the intrinsic calibration stage runs.
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "core/pipeline/events.hpp"
+#include "core/sensor.hpp"
+#include "core/sim/sensor_model.hpp"
+
+namespace gaitd::test {
+
+inline core::IntrinsicCalibration shimmer_ln_calibration() {
+  core::IntrinsicCalibration c;
+  c.offset = core::Vec3(2047, 2047, 2047);
+  c.sensitivity = core::Vec3(83, 83, 83);
+  c.alignment << 0, -1, 0, -1, 0, 0, 0, 0, -1;
+  c.from_device = true;
+  return c;
+}
+
+inline core::StreamInfo ln_stream_info(const core::sim::SensorProfile& profile, const std::string& name) {
+  core::StreamInfo info;
+  info.name = name;
+  info.device = "shimmer3-TEST";
+  info.driver = "shimmer3";
+  info.accel = profile.info;
+  info.accel_cal = shimmer_ln_calibration();
+  info.has_mag = true;
+  info.mag_unit = core::MagUnit::kGauss;
+  return info;
+}
+
+// `seconds` of samples of `scenario` for the LN-like stream; a tilted mounting so the orientation
+// calibration has work to do.
+inline std::vector<core::RawSample> simulate_ln(const std::string& scenario, const std::string& profile_id,
+                                                double seconds, std::uint64_t seed,
+                                                std::vector<core::sim::Stroke>* strokes = nullptr) {
+  auto profile = *core::sim::sensor_profile(profile_id);
+  auto sc = *core::sim::Scenario::parse(scenario, seed);
+  if (strokes) *strokes = sc.strokes();
+  core::sim::CountFormat format;
+  format.calibration = shimmer_ln_calibration();
+  format.min = 0;
+  format.max = 4095;
+  const core::Mat3 mounting =
+      (Eigen::AngleAxisd(0.3, core::Vec3::UnitX()) * Eigen::AngleAxisd(-0.2, core::Vec3::UnitY())).toRotationMatrix();
+  core::sim::SensorSimulator sim(profile, sc, mounting, seed, format);
+  const auto n = static_cast<std::size_t>(seconds * profile.info.rate_hz);
+  std::vector<core::RawSample> out(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto s = sim.next();
+    auto& r = out[k];
+    r.t = s.t;
+    r.counter = k;
+    r.flags = core::kAccInCounts | core::kMagValid | core::kCounterValid;
+    r.acc = s.counts;
+    r.mag = s.mag;
+    r.host_ns = static_cast<std::int64_t>(s.t * 1e9);
+  }
+  return out;
+}
+
+}  // namespace gaitd::test

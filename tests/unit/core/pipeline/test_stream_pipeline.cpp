@@ -1,0 +1,156 @@
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+#include "core/pipeline/stream_pipeline.hpp"
+#include "tests/unit/core/pipeline/pipeline_fixture.hpp"
+
+using namespace gaitd;
+using namespace gaitd::core;
+
+// Counting allocator: proves the per-sample path allocates nothing in steady state.
+namespace {
+std::atomic<std::uint64_t> g_allocations{0};
+}
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+struct Collect final : EventSink {
+  std::vector<PipelineEvent> events;
+  void emit(const PipelineEvent& e) override { events.push_back(e); }
+  std::vector<SegmentResult> distances() const {
+    std::vector<SegmentResult> out;
+    for (const auto& e : events)
+      if (const auto* r = std::get_if<SegmentResult>(&e)) out.push_back(*r);
+    return out;
+  }
+};
+
+// Preallocated, so emitting does not count as pipeline allocations.
+struct Preallocated final : EventSink {
+  std::vector<SegmentResult> results;
+  std::size_t others = 0;
+  Preallocated() { results.reserve(1024); }
+  void emit(const PipelineEvent& e) override {
+    if (const auto* r = std::get_if<SegmentResult>(&e))
+      results.push_back(*r);
+    else
+      ++others;
+  }
+};
+}  // namespace
+
+TEST(StreamPipeline, CalibratesThenPublishesOneDistancePerStroke) {
+  std::vector<sim::Stroke> strokes;
+  const auto samples = test::simulate_ln("paper:exp6", "ls:noise", 9.0, 7, &strokes);
+  auto profile = *sim::sensor_profile("ls:noise");
+  auto pipeline = StreamPipeline::create(0, test::ln_stream_info(profile, "shimmer3-TEST/accel_ln"), PipelineConfig{});
+  ASSERT_TRUE(pipeline) << pipeline.error().message;
+  Collect sink;
+  for (const auto& s : samples) (*pipeline)->process_sample(s, sink);
+
+  ASSERT_TRUE((*pipeline)->calibrated());
+  const auto distances = sink.distances();
+  ASSERT_EQ(distances.size(), strokes.size());
+  for (std::size_t i = 0; i < strokes.size(); ++i) {
+    const auto& r = distances[i];
+    EXPECT_TRUE(r.valid) << "segment " << r.segment << " flags " << r.quality;
+    for (Method m : {Method::kMsi, Method::kDdi, Method::kOfi}) {
+      const auto& e = r.estimates[static_cast<std::size_t>(m)];
+      if (m == Method::kOfi && !e.present) continue;  // OFI calibrates on the first segment
+      ASSERT_TRUE(e.present && e.finite) << method_name(m);
+      EXPECT_NEAR(e.distance, strokes[i].distance, 0.045 * std::abs(strokes[i].distance)) << method_name(m);
+      EXPECT_GT(e.noise, 0.0);
+      EXPECT_LT(e.noise, 0.01);
+    }
+    // Duration: the stroke plus both margins (METHODS.md segmentation), ±0.05 s.
+    EXPECT_NEAR(r.duration, strokes[i].t_end - strokes[i].t_start + 0.1, 0.05);
+  }
+  EXPECT_EQ((*pipeline)->counters().segments, strokes.size());
+}
+
+TEST(StreamPipeline, SameInputGivesIdenticalOutput) {
+  const auto samples = test::simulate_ln("paper:exp3", "ls", 7.0, 3);
+  auto profile = *sim::sensor_profile("ls");
+  const auto info = test::ln_stream_info(profile, "s");
+  Collect a, b;
+  auto p1 = std::move(*StreamPipeline::create(0, info, PipelineConfig{}));
+  auto p2 = std::move(*StreamPipeline::create(0, info, PipelineConfig{}));
+  for (const auto& s : samples) p1->process_sample(s, a);
+  for (const auto& s : samples) p2->process_sample(s, b);
+  const auto da = a.distances(), db = b.distances();
+  ASSERT_EQ(da.size(), db.size());
+  ASSERT_FALSE(da.empty());
+  for (std::size_t i = 0; i < da.size(); ++i)
+    for (std::size_t m = 0; m < kMethodCount; ++m) {
+      EXPECT_EQ(std::memcmp(&da[i].estimates[m].distance, &db[i].estimates[m].distance, sizeof(double)), 0);
+      EXPECT_EQ(std::memcmp(&da[i].estimates[m].noise, &db[i].estimates[m].noise, sizeof(double)), 0);
+    }
+}
+
+TEST(StreamPipeline, NoHeapAllocationPerSampleInSteadyState) {
+  // Two identical periods: the first warms caches (noise weights for each segment length, OFI
+  // calibration), the second must not allocate at all.
+  auto profile = *sim::sensor_profile("ls:noise");
+  const auto samples = test::simulate_ln("paper:exp2", "ls:noise", 2 * 7.5, 11);
+  auto pipeline = std::move(*StreamPipeline::create(0, test::ln_stream_info(profile, "s"), PipelineConfig{}));
+  Preallocated sink;
+  const std::size_t half = samples.size() / 2;
+  for (std::size_t i = 0; i < half; ++i) pipeline->process_sample(samples[i], sink);
+  const std::size_t segments_before = sink.results.size();
+  const auto before = g_allocations.load();
+  for (std::size_t i = half; i < samples.size(); ++i) pipeline->process_sample(samples[i], sink);
+  const auto after = g_allocations.load();
+  EXPECT_GT(sink.results.size(), segments_before) << "the second period must close segments too";
+  EXPECT_EQ(after - before, 0u) << "allocations while processing " << samples.size() - half << " samples";
+}
+
+TEST(StreamPipeline, NonFiniteSamplesAreRejectedAndCounted) {
+  auto profile = *sim::sensor_profile("ls");
+  auto pipeline = std::move(*StreamPipeline::create(0, test::ln_stream_info(profile, "s"), PipelineConfig{}));
+  Collect sink;
+  RawSample bad;
+  bad.flags = kAccInCounts;
+  bad.acc = Vec3(std::nan(""), 1, 1);
+  pipeline->process_sample(bad, sink);
+  bad.acc = Vec3(1, std::numeric_limits<double>::infinity(), 1);
+  pipeline->process_sample(bad, sink);
+  EXPECT_EQ(pipeline->counters().rejected, 2u);
+  EXPECT_EQ(pipeline->counters().samples, 0u);
+  EXPECT_TRUE(sink.events.empty());
+}
+
+TEST(StreamPipeline, RejectsUnusableStreams) {
+  StreamInfo info;
+  info.name = "bad";
+  EXPECT_FALSE(StreamPipeline::create(0, info, PipelineConfig{}));  // rate 0
+  info.accel.rate_hz = 100;
+  info.accel_cal.sensitivity = Vec3(0, 1, 1);
+  EXPECT_FALSE(StreamPipeline::create(0, info, PipelineConfig{}));
+}
+
+TEST(StreamPipeline, MarksSplitSegmentsInMarksMode) {
+  auto profile = *sim::sensor_profile("ls");
+  PipelineConfig config;
+  config.segmentation.mode = SegmentationMode::kMarks;
+  auto pipeline = std::move(*StreamPipeline::create(0, test::ln_stream_info(profile, "s"), config));
+  const auto samples = test::simulate_ln("static", "ls", 10.0, 5);  // marks at 2, 4, 6, 8 s
+  Collect sink;
+  std::uint32_t mark = 0;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (i > 0 && i % 1024 == 0) pipeline->process_command(StreamCommand{StreamCommand::Kind::kMark, 0, ++mark}, sink);
+    pipeline->process_sample(samples[i], sink);
+  }
+  // Calibration needs the first second; every mark after it bounds a segment.
+  EXPECT_GE(sink.distances().size(), 3u);
+  for (const auto& r : sink.distances()) EXPECT_NEAR(r.duration, 1024.0 / 512.0, 2.0 / 512.0);
+}
