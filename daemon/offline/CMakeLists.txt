@@ -1,6 +1,7 @@
 # gaitd_offline: replay feeds, session hosting and offline analysis shared by gaitd --replay and gaitctl.
 add_library(gaitd_offline STATIC
   analyzer.cpp
+  capture_feed.cpp
   decode.cpp
   raw_file_feed.cpp
   session_host.cpp

@@ -62,6 +62,15 @@ Expected<void> SessionHost::apply(const FeedRecord& record) {
       }
       return {};
     case FeedRecord::Kind::kDeviceRemoved:
+      // The device was lost: its streams' open segments close with device_lost, as live.
+      if (record.device < device_sinks_.size() && device_sinks_[record.device]) {
+        core::StreamCommand lost;
+        lost.kind = core::StreamCommand::Kind::kDeviceLost;
+        lost.host_ns = record.host_ns;
+        for (std::size_t id : device_sinks_[record.device]->global)
+          if (id != SIZE_MAX) sink_.on_command(id, lost);
+      }
+      return {};
     case FeedRecord::Kind::kOther:
       return {};
   }
