@@ -28,6 +28,9 @@ struct EmulatorConfig {
   std::string scenario = "paper";  // core simulator scenario (core/sim/scenario.hpp)
   double rate_hz = 0.0;         // 0 = model default; the host may change it by command
   std::uint64_t seed = 1;
+  // Sensor profile variant: "" = the model's Table 3 defaults (core::sim::sensor_profile("xs")),
+  // otherwise sensor_profile("<id>:<profile>"), e.g. "noise" (datasheet noise only), "paper-fit".
+  std::string profile;
   bool repeat = true;           // loop the scenario forever
   std::string serial;           // device id / serial shown to the host ("" = derived from seed)
   FaultConfig faults;
