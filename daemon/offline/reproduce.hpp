@@ -1,0 +1,175 @@
+#pragma once
+// `gaitctl reproduce --paper`: the seed paper's experiments run through the full stack — the core
+// simulator inside each family's emulator produces device bytes, the family's real Driver runs its
+// handshake over an EmulatedTransport in simulated time (drivers/transport/emulated_transport.hpp),
+// its Session decodes the stream, and the daemon's StreamPipeline calibrates, segments and estimates.
+//   §4.1 static: long rest recordings of XS, LS, WR cut into fixed windows τ (Table A1 analogue), with
+//        the analytic static model (core/sim/paper_fit.hpp) next to the simulated values, and the
+//        fit RMS² = a·t³ on τ ∈ {0.2, 0.4, 0.8, 1.6} s.
+//   §4.2 motion: Table 2 experiments 1–8, N strokes per experiment and sensor, signed errors against
+//        the simulator's ground truth (Tables A2–A7 analogue: RMS, mean and SD separately), mean
+//        acceleration peaks in the motion direction (Table 5 analogue), quality flags.
+// RMS is the ordinary sqrt(mean(e²)); the seed's Eq. 3 writes a 1/M outside the square root, a typo
+// (it would shrink with M; its own tables do not).
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <ostream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/estimate/method.hpp"
+#include "core/expected.hpp"
+
+namespace gaitd::offline {
+
+// The paper's five methods, in its column order (LRI is the multiplicative reset of METHODS.md).
+inline constexpr std::array<core::Method, 5> kPaperMethods = {core::Method::kCms, core::Method::kLri,
+                                                              core::Method::kMsi, core::Method::kOfi,
+                                                              core::Method::kDdi};
+
+// The seed paper's tables (tests/data/paper/*.csv, compiled into the binary).
+struct PaperTables {
+  struct Static {  // Table A1
+    double window_s = 0.0;
+    std::string sensor;            // "xs", "ls", "wr"
+    std::array<double, 5> rms_m{};  // kPaperMethods order
+  };
+  struct Motion {  // Tables A2–A7
+    std::string sensor;
+    int experiment = 0;  // the Table 2 experiment of that row
+    double time_s = 0.0;
+    std::array<double, 5> rms_m{};
+  };
+  struct Experiment {  // Table 2
+    int id = 0;
+    double distance_m = 0.0, speed_m_s = 0.0, nominal_s = 0.0, effective_s = 0.0;
+  };
+  struct Peaks {  // Table 5
+    std::string sensor;
+    std::array<double, 8> max{}, min{};  // m/s², experiments 1–8
+  };
+  std::vector<Static> statics;
+  std::vector<Motion> motion;
+  std::vector<Experiment> experiments;
+  std::vector<Peaks> peaks;
+
+  const Static* find_static(std::string_view sensor, double window_s) const;
+  const Motion* find_motion(std::string_view sensor, int experiment) const;
+  const Experiment* find_experiment(int id) const;
+  const Peaks* find_peaks(std::string_view sensor) const;
+};
+
+// Parses the embedded CSVs (kCorrupt naming the table and line on a malformed row).
+Expected<PaperTables> load_paper_tables();
+
+struct ReproduceOptions {
+  int repetitions = 50;      // strokes per experiment and sensor
+  std::uint64_t seed = 1;
+  std::string profile = "paper-fit";  // "paper-fit" | "datasheet" (Table 3 only)
+  std::vector<std::string> sensors = {"xs", "ls", "wr"};
+  std::vector<int> experiments = {1, 2, 3, 4, 5, 6, 7, 8};
+  std::vector<double> windows_s = {0.1, 0.2, 0.4, 0.8, 1.6, 2.0, 3.0, 4.0};
+  double static_duration_s = 600.0;  // device time of each static recording
+  bool run_static = true;
+  bool run_motion = true;
+  std::size_t traces_per_cell = 3;   // segments per (sensor, experiment) kept with profiles (Figure 7)
+};
+
+// Signed errors (m): mean, SD (population) and RMS, RMS² = mean² + SD².
+struct ErrorStats {
+  std::size_t n = 0;
+  double mean = 0.0, sd = 0.0, rms = 0.0;
+  static ErrorStats of(const std::vector<double>& errors);
+};
+
+struct StaticCell {
+  std::string sensor;
+  double window_s = 0.0;
+  std::size_t windows = 0;                  // fixed windows measured
+  std::array<ErrorStats, 5> methods{};      // final displacement (truth 0)
+  std::array<double, 5> model{};            // analytic prediction (m); NaN where none (OFI)
+};
+
+struct CubicFit {  // RMS² = a·t³ on τ ∈ {0.2, 0.4, 0.8, 1.6} s (seed §4.1)
+  std::string sensor;
+  core::Method method = core::Method::kCms;
+  double a_mm2_s3 = 0.0;        // ours
+  double sse_mm2 = 0.0;         // Σ (RMS − sqrt(a·t³))² over the four points, mm²
+  double paper_a_mm2_s3 = 0.0;  // the same fit on Table A1
+};
+
+struct MotionCell {
+  std::string sensor;
+  int experiment = 0;
+  double distance_m = 0.0;     // |D|
+  double duration_s = 0.0;     // mean segment duration
+  std::array<ErrorStats, 5> methods{};  // e = sign(D)·D̂ − |D|
+  std::size_t strokes = 0;     // ground-truth strokes expected in the run
+  std::size_t matched = 0;     // segments matched to a stroke (used for the statistics)
+  std::size_t spurious = 0;    // segments matching no stroke
+  std::size_t saturated = 0, bandwidth = 0, invalid = 0;  // flagged matched segments
+  double peak_acc = 0.0;       // mean peak in the motion direction, m/s² (> 0)
+  double peak_dec = 0.0;       // mean deceleration peak in the motion direction (< 0)
+  double true_peak_acc = 0.0, true_peak_dec = 0.0;  // simulator ground truth
+  double ofi_fc = 0.0;         // OFI cut-off chosen on the calibration segment (Hz)
+};
+
+// One segment with every method's displacement profile along the motion (Figure 7).
+struct ProfileTrace {
+  std::string sensor;
+  int experiment = 0;
+  double fs = 0.0;
+  double distance_m = 0.0;            // signed truth
+  std::vector<double> acc;            // motion acceleration along the axis, m/s²
+  std::vector<double> truth;          // true displacement since segment start, m
+  std::array<std::vector<double>, 5> profiles;  // kPaperMethods order, m
+};
+
+// Mean and SD over repetitions of the motion-direction acceleration (Figure 8), aligned on the
+// segment start.
+struct AccelEnvelope {
+  std::string sensor;
+  int experiment = 0;
+  double fs = 0.0;
+  std::vector<double> mean, sd;  // m/s²
+  std::size_t segments = 0;
+};
+
+struct Reproduction {
+  ReproduceOptions options;
+  std::vector<StaticCell> statics;
+  std::vector<CubicFit> fits;
+  std::vector<MotionCell> motion;
+  std::vector<ProfileTrace> traces;
+  std::vector<AccelEnvelope> envelopes;
+  std::vector<std::string> notes;  // what happened that a reader must know (unmatched strokes, …)
+  double wall_seconds = 0.0;
+};
+
+using Progress = std::function<void(std::string_view)>;
+
+// Errors: unknown sensor/profile, a driver or emulator that is not available, a handshake failure.
+Expected<Reproduction> reproduce_paper(const ReproduceOptions& options, const Progress& progress = {});
+
+// CSV files (static.csv, motion.csv, peaks.csv, fits.csv) and tables.md in `dir` (created).
+Expected<void> write_tables(const Reproduction& result, const PaperTables& paper, const std::string& dir);
+std::string markdown_tables(const Reproduction& result, const PaperTables& paper);
+
+// The fit of the paper-fit profiles (core/sim/paper_fit.hpp) against Table A1, printed with the
+// constants to commit.
+Expected<void> fit_profiles(const PaperTables& paper, double static_duration_s, std::ostream& out);
+
+struct ReproduceArgs {
+  ReproduceOptions options;
+  std::string output_dir;   // "" = no files
+  std::string report_html;  // "" = no report
+  bool fit = false;         // --fit-profiles
+  bool quiet = false;
+};
+
+// The command: exit codes per DESIGN.md §4 (0 ok, 1 runtime failure, 2 usage).
+int run_reproduce(const ReproduceArgs& args, std::ostream& out, std::ostream& err);
+
+}  // namespace gaitd::offline
