@@ -1,0 +1,117 @@
+// CI check of the reproduction (brief item 5): reduced repetitions, fixed seed, the full stack
+// (emulators → drivers in simulated time → StreamPipeline), asserting the seed paper's qualitative
+// findings rather than its exact numbers.
+#include <gtest/gtest.h>
+
+#include <iostream>
+
+#include "daemon/offline/reproduce.hpp"
+
+namespace gaitd::offline {
+namespace {
+
+using core::Method;
+
+constexpr std::size_t slot(Method m) {
+  for (std::size_t i = 0; i < kPaperMethods.size(); ++i)
+    if (kPaperMethods[i] == m) return i;
+  return 0;
+}
+
+const MotionCell* cell(const Reproduction& r, const std::string& sensor, int experiment) {
+  for (const auto& c : r.motion)
+    if (c.sensor == sensor && c.experiment == experiment) return &c;
+  return nullptr;
+}
+
+const StaticCell* static_cell(const Reproduction& r, const std::string& sensor, double window) {
+  for (const auto& c : r.statics)
+    if (c.sensor == sensor && std::abs(c.window_s - window) < 1e-9) return &c;
+  return nullptr;
+}
+
+class ReproducePaper : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    ReproduceOptions options;
+    options.repetitions = 8;
+    options.seed = 20181215;
+    options.static_duration_s = 240.0;
+    options.windows_s = {0.4, 1.6, 4.0};
+    auto r = reproduce_paper(options);
+    if (!r) {
+      error_ = r.error().message;
+      return;
+    }
+    result_ = new Reproduction(std::move(*r));
+    auto paper = load_paper_tables();
+    if (paper) std::cout << markdown_tables(*result_, *paper);
+  }
+  static void TearDownTestSuite() { delete result_; }
+  void SetUp() override { ASSERT_NE(result_, nullptr) << error_; }
+  static Reproduction* result_;
+  static std::string error_;
+};
+Reproduction* ReproducePaper::result_ = nullptr;
+std::string ReproducePaper::error_;
+
+TEST_F(ReproducePaper, EveryStrokeIsSegmentedOnce) {
+  for (const auto& c : result_->motion) {
+    EXPECT_EQ(c.matched, c.strokes) << c.sensor << " exp " << c.experiment;
+    EXPECT_EQ(c.spurious, 0u) << c.sensor << " exp " << c.experiment;
+  }
+}
+
+TEST_F(ReproducePaper, LriErrsByFortyFiveToFiftyPercent) {
+  for (const auto& c : result_->motion) {
+    if (c.saturated > 0) continue;  // LS in Experiments 7–8
+    const double relative = -c.methods[slot(Method::kLri)].mean / c.distance_m;
+    EXPECT_GE(relative, 0.45) << c.sensor << " exp " << c.experiment;
+    EXPECT_LE(relative, 0.50) << c.sensor << " exp " << c.experiment;
+  }
+}
+
+TEST_F(ReproducePaper, MainMethodsWithinFourAndAHalfPercentAtOnePointSevenSeconds) {
+  for (int experiment : {2, 6})
+    for (const char* sensor : {"xs", "ls", "wr"}) {
+      const auto* c = cell(*result_, sensor, experiment);
+      ASSERT_NE(c, nullptr);
+      for (Method m : {Method::kMsi, Method::kOfi, Method::kDdi})
+        EXPECT_LE(c->methods[slot(m)].rms / c->distance_m, 0.045)
+            << sensor << " exp " << experiment << ' ' << core::method_name(m);
+    }
+}
+
+TEST_F(ReproducePaper, StaticMsiAndOfiBelowAThirdOfCmsAtFourSeconds) {
+  for (const char* sensor : {"xs", "ls", "wr"}) {
+    const auto* c = static_cell(*result_, sensor, 4.0);
+    ASSERT_NE(c, nullptr);
+    ASSERT_GT(c->windows, 30u);
+    const double cms = c->methods[slot(Method::kCms)].rms;
+    EXPECT_LT(c->methods[slot(Method::kMsi)].rms, cms / 3) << sensor;
+    EXPECT_LT(c->methods[slot(Method::kOfi)].rms, cms / 3) << sensor;
+  }
+}
+
+TEST_F(ReproducePaper, LowNoiseSensorSaturatesOnlyInExperimentsSevenAndEight) {
+  for (int experiment = 1; experiment <= 8; ++experiment) {
+    const auto* c = cell(*result_, "ls", experiment);
+    ASSERT_NE(c, nullptr);
+    if (experiment >= 7)
+      EXPECT_EQ(c->saturated, c->matched) << "exp " << experiment;
+    else
+      EXPECT_EQ(c->saturated, 0u) << "exp " << experiment;
+    EXPECT_EQ(cell(*result_, "wr", experiment)->saturated, 0u) << "exp " << experiment;
+  }
+}
+
+TEST_F(ReproducePaper, XsPeaksAreAttenuatedRelativeToLsAndWr) {
+  for (int experiment = 1; experiment <= 6; ++experiment) {
+    const double xs = cell(*result_, "xs", experiment)->peak_acc;
+    EXPECT_LT(xs, cell(*result_, "ls", experiment)->peak_acc) << "exp " << experiment;
+    EXPECT_LT(xs, cell(*result_, "wr", experiment)->peak_acc) << "exp " << experiment;
+  }
+}
+
+}  // namespace
+}  // namespace gaitd::offline

@@ -1,0 +1,151 @@
+// The SVG charts and the HTML reports: structure a browser needs to draw (the chromium rendering
+// itself is tests/system/report).
+#include <gtest/gtest.h>
+
+#include <regex>
+
+#include "daemon/offline/report.hpp"
+#include "daemon/offline/svg_plot.hpp"
+
+namespace gaitd::offline {
+namespace {
+
+std::size_t count(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (auto p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+
+TEST(SvgPlot, DrawsAxesLabelsLinesMarkersBandsAndLegend) {
+  SvgPlot plot("RMS <growth>", {"time (s)", true}, {"RMS (mm)", true});
+  SvgSeries a;
+  a.label = "CMS";
+  a.x = {0.1, 0.2, 0.4, 0.8};
+  a.y = {0.01, 0.05, 0.15, 0.46};
+  a.markers = true;
+  plot.add(a);
+  SvgSeries band;
+  band.label = "mean ± 2σ";
+  band.x = {0.1, 0.2};
+  band.y = {0.02, 0.03};
+  band.lo = {0.01, 0.02};
+  band.hi = {0.03, 0.04};
+  plot.add(band);
+  const std::string svg = plot.render();
+  EXPECT_EQ(svg.rfind("<svg", 0), 0u);
+  EXPECT_NE(svg.find("RMS &lt;growth&gt;"), std::string::npos);  // escaped title
+  EXPECT_NE(svg.find(">time (s)</text>"), std::string::npos);
+  EXPECT_NE(svg.find(">RMS (mm)</text>"), std::string::npos);
+  EXPECT_EQ(count(svg, "class=\"marker\""), 4u);
+  EXPECT_EQ(count(svg, "class=\"band\""), 1u);
+  EXPECT_EQ(count(svg, "class=\"line\""), 2u);
+  EXPECT_NE(svg.find(">CMS</text>"), std::string::npos);
+  // Log axis: decade ticks 0.1 and 1 on x.
+  EXPECT_NE(svg.find(">0.1</text>"), std::string::npos);
+  EXPECT_NE(svg.find(">1</text>"), std::string::npos);
+}
+
+TEST(SvgPlot, SkipsUnusablePointsAndSurvivesEmptyInput) {
+  SvgPlot plot("empty", {"x (s)", true}, {"y (m)", false});
+  EXPECT_TRUE(plot.empty());
+  SvgSeries s;
+  s.x = {-1.0, 0.0, NAN, 1.0};
+  s.y = {1.0, 2.0, 3.0, NAN};
+  s.markers = true;
+  plot.add(s);
+  EXPECT_TRUE(plot.empty());  // no point has a positive finite x and a finite y
+  const std::string svg = plot.render();
+  EXPECT_EQ(count(svg, "class=\"marker\""), 0u);
+  EXPECT_EQ(svg.find("nan"), std::string::npos);
+  EXPECT_EQ(svg.find("inf"), std::string::npos);
+}
+
+Reproduction small_result() {
+  Reproduction r;
+  r.options.sensors = {"ls"};
+  r.options.experiments = {7};
+  for (double t : {0.2, 0.4, 0.8, 1.6}) {
+    StaticCell c;
+    c.sensor = "ls";
+    c.window_s = t;
+    c.windows = 10;
+    for (std::size_t m = 0; m < 5; ++m) {
+      c.methods[m] = ErrorStats::of({1e-4 * t * t, -1e-4 * t * t});
+      c.model[m] = 1e-4 * t * t;
+    }
+    r.statics.push_back(c);
+  }
+  MotionCell m;
+  m.sensor = "ls";
+  m.experiment = 7;
+  m.distance_m = 0.4;
+  m.matched = 2;
+  m.strokes = 2;
+  m.saturated = 2;
+  for (auto& s : m.methods) s = ErrorStats::of({0.01, 0.012});
+  r.motion.push_back(m);
+  ProfileTrace t;
+  t.sensor = "ls";
+  t.experiment = 7;
+  t.fs = 10;
+  t.distance_m = 0.4;
+  t.truth = {0, 0.1, 0.3, 0.4};
+  for (auto& p : t.profiles) p = {0, 0.1, 0.25, 0.41};
+  r.traces.push_back(t);
+  AccelEnvelope e;
+  e.sensor = "ls";
+  e.experiment = 7;
+  e.fs = 10;
+  e.mean = {0, 5, 0, -5, 0};
+  e.sd = {0.1, 0.2, 0.1, 0.2, 0.1};
+  e.segments = 2;
+  r.envelopes.push_back(e);
+  return r;
+}
+
+TEST(Report, ReproductionReportIsSelfContainedWithEveryFigureAndTable) {
+  auto paper = load_paper_tables();
+  ASSERT_TRUE(paper) << paper.error().message;
+  const std::string html = render_reproduction_report(small_result(), *paper);
+  EXPECT_EQ(html.rfind("<!DOCTYPE html>", 0), 0u);
+  for (const char* figure : {"Figure 4", "Figure 5", "Figure 7", "Figure 8", "Tables"})
+    EXPECT_NE(html.find(figure), std::string::npos) << figure;
+  EXPECT_EQ(count(html, "<svg"), 5u + 2u + 1u + 1u);  // 5 static methods, 2 ranges, 1 trace, 1 envelope
+  EXPECT_GE(count(html, "<table>"), 3u);
+  EXPECT_NE(html.find("integration time τ (s)"), std::string::npos);
+  EXPECT_NE(html.find("acceleration in motion direction (m/s²)"), std::string::npos);
+  // No external resources, no scripts.
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  EXPECT_EQ(html.find("http://www.w3.org/2000/svg"), html.find("http"));
+  EXPECT_EQ(count(html, "src="), 0u);
+  // The paper's LS value at 0.8 s for CMS (0.5338 mm) appears next to ours.
+  EXPECT_NE(html.find("0.5338"), std::string::npos);
+}
+
+TEST(Report, MarkdownTablesCarryPaperValuesRatiosAndFlags) {
+  auto paper = load_paper_tables();
+  ASSERT_TRUE(paper);
+  const std::string md = markdown_tables(small_result(), *paper);
+  EXPECT_NE(md.find("| ls | 7 | 40 |"), std::string::npos);
+  EXPECT_NE(md.find("saturated 2"), std::string::npos);
+  EXPECT_NE(md.find("15.6"), std::string::npos);  // Table 5 LS max, experiment 7
+}
+
+TEST(PaperTables, EmbeddedCsvsParse) {
+  auto paper = load_paper_tables();
+  ASSERT_TRUE(paper) << paper.error().message;
+  EXPECT_EQ(paper->statics.size(), 24u);
+  EXPECT_EQ(paper->motion.size(), 24u);
+  EXPECT_EQ(paper->experiments.size(), 8u);
+  EXPECT_EQ(paper->peaks.size(), 3u);
+  const auto* a1 = paper->find_static("ls", 4.0);
+  ASSERT_NE(a1, nullptr);
+  EXPECT_DOUBLE_EQ(a1->rms_m[0], 11.2698e-3);
+  const auto* exp8 = paper->find_motion("wr", 8);
+  ASSERT_NE(exp8, nullptr);
+  EXPECT_DOUBLE_EQ(exp8->rms_m[2], 0.0023);
+  EXPECT_DOUBLE_EQ(paper->find_peaks("xs")->min[6], -15.4089);
+}
+
+}  // namespace
+}  // namespace gaitd::offline
