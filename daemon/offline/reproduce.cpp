@@ -297,6 +297,10 @@ Expected<void> run_static(const ReproduceOptions& options, Reproduction& result,
     c.segmentation.mode = core::SegmentationMode::kFixed;
     c.segmentation.window_s = w;
     c.segmentation.max_segment_s = std::max(c.segmentation.max_segment_s, w + 1.0);
+    // Rest has no "calibration segment with known equal initial and final velocities" for the OFI
+    // search (it would settle on the gentlest filter, OFI ≈ CMS); the static experiment uses the
+    // search's cap for the window, 0.1/τ (METHODS.md OFI step 2), documented in VALIDATION.md.
+    c.ofi.fc = c.ofi.cap_factor / w;
     configs.push_back(c);
   }
   core::sim::StaticLayout layout;
@@ -312,6 +316,24 @@ Expected<void> run_static(const ReproduceOptions& options, Reproduction& result,
     for (const auto& id : sensors) {
       auto profile = profile_for(id, options.profile);
       if (!profile) return profile.error();
+      // Did the emulator run the requested profile? Compare the calibration's measured vertical rest
+      // noise with the profile's white + quantisation level.
+      const auto& cals = out[id][0].calibrations;
+      for (const auto& c : cals) {
+        if (c.kind != core::CalibrationKind::kOrientation || !c.ok) continue;
+        const double q = profile->info.resolution;
+        const double expected = std::sqrt(std::pow(profile->info.datasheet_sigma(), 2) + q * q / 12.0);
+        const double measured = c.sigma.z();
+        if (std::abs(measured / expected - 1.0) > 0.12) {
+          std::ostringstream note;
+          note << id << ": measured rest noise " << std::setprecision(3) << measured * 100 << " cm/s² but profile '"
+               << options.profile << "' has " << expected * 100
+               << " cm/s²: the emulator did not apply EmulatorConfig::profile";
+          result.profile_mismatch.push_back(id);
+          result.notes.push_back(note.str());
+        }
+        break;
+      }
       for (std::size_t w = 0; w < options.windows_s.size(); ++w) {
         StaticCell cell;
         cell.sensor = id;

@@ -144,6 +144,9 @@ struct Reproduction {
   std::vector<MotionCell> motion;
   std::vector<ProfileTrace> traces;
   std::vector<AccelEnvelope> envelopes;
+  // Sensors whose measured rest noise (orientation calibration) does not match the requested
+  // profile: the emulator did not honour EmulatorConfig::profile.
+  std::vector<std::string> profile_mismatch;
   std::vector<std::string> notes;  // what happened that a reader must know (unmatched strokes, …)
   double wall_seconds = 0.0;
 };
