@@ -1,0 +1,1 @@
+gaitd_add_subdirectories()
