@@ -1,5 +1,7 @@
 #include "core/sim/sensor_model.hpp"
 
+#include "core/sim/paper_fit.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -41,11 +43,14 @@ Expected<SensorProfile> sensor_profile(std::string_view id) {
   std::string_view base = id;
   bool noise_only = false;
   if (const auto colon = id.find(':'); colon != std::string_view::npos) {
-    if (id.substr(colon + 1) != "noise") {
-      return make_error(Errc::kInvalidArgument,
-                        "unknown sensor profile variant '" + std::string(id) + "' (expected ':noise')");
-    }
+    const std::string_view variant = id.substr(colon + 1);
     base = id.substr(0, colon);
+    // "datasheet" is Table 3 alone (issue 6), which is what ":noise" has always meant here.
+    if (variant == "paper-fit") return paper_fit_profile(base);
+    if (variant != "noise" && variant != "datasheet") {
+      return make_error(Errc::kInvalidArgument, "unknown sensor profile variant '" + std::string(id) +
+                                                    "' (expected ':noise', ':datasheet' or ':paper-fit')");
+    }
     noise_only = true;
   }
   SensorProfile p;

@@ -26,9 +26,9 @@ struct SensorProfile {
   double mag_noise = 0.0;         // gauss, 1σ per sample
 };
 
-// "xs", "ls", "wr" (Table 3 plus modest datasheet-style bias terms); a ":noise" suffix ("ls:noise")
-// gives the same sensor with every bias term 0 (white band-limited noise only), for tests that
-// check the noise model. kInvalidArgument for anything else.
+// "xs", "ls", "wr" (Table 3 plus modest datasheet-style bias terms); a ":noise" or ":datasheet"
+// suffix ("ls:noise") gives the same sensor with every bias term 0 (Table 3's white band-limited
+// noise only); ":paper-fit" the fitted profile of core/sim/paper_fit.hpp. kInvalidArgument otherwise.
 Expected<SensorProfile> sensor_profile(std::string_view id);
 
 // How the device represents acceleration: counts = round(b + K·R·f) clipped to [min, max] and

@@ -2,5 +2,6 @@
 add_library(gaitd_daemon STATIC
   device_link.cpp
   device_manager.cpp
+  recorder.cpp
 )
 target_link_libraries(gaitd_daemon PUBLIC gaitd_drivers gaitd_proto gaitd_core gaitd_warnings spdlog::spdlog)

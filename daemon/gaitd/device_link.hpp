@@ -25,6 +25,11 @@ class CaptureTap {
   // A command applied to the named streams of this device at this point of its byte stream.
   virtual void command(std::uint16_t device, std::int64_t host_ns, const core::StreamCommand& command,
                        const std::vector<std::string>& streams, const std::string& label) = 0;
+  // The device's link was (re)opened: the handshake starts. A recording started later must still
+  // hold the handshake (a Shimmer3's inquiry tells the packet layout), so the tap keeps it.
+  virtual void link_opened(std::uint16_t /*device*/) {}
+  // The handshake is done and samples flow.
+  virtual void link_streaming(std::uint16_t /*device*/) {}
 };
 
 struct PendingCommand {

@@ -250,6 +250,7 @@ void DeviceManager::run(Device& device) {
       backoff = std::min(backoff * 2, options_.backoff_max_ns);
       continue;
     }
+    if (tap_ != nullptr) tap_->link_opened(device.index);
     DeviceLink link(std::move(*transport), device.index, clock_, tap_, apply);
     auto driver = device.factory->make_driver(device.config, device, clock_);
     {
@@ -267,6 +268,7 @@ void DeviceManager::run(Device& device) {
         ++device.status.connects;
       }
       backoff = options_.backoff_initial_ns;
+      if (tap_ != nullptr) tap_->link_streaming(device.index);
       set_state(DeviceState::kStreaming);
       auto streamed = driver->stream(link, device.stop);
       if (device.stop.load()) driver->halt(link);
