@@ -21,7 +21,9 @@ namespace detail {
 
 namespace {
 
-Error invalid(const char* text) { return make_error(Errc::kInvalidArgument, text); }
+Error invalid(const char* text) {
+  return make_error(Errc::kInvalidArgument, text);
+}
 
 }  // namespace
 
@@ -36,14 +38,13 @@ Expected<void> validate(Method method, std::size_t n, const EstimatorParams& par
     return invalid(text);
   }
   if (params.rest_window < 1 || params.rest_window > n) {
-    std::snprintf(text, sizeof text, "estimate: rest_window must be in [1, N = %zu] (got %zu)", n,
-                  params.rest_window);
+    std::snprintf(text, sizeof text, "estimate: rest_window must be in [1, N = %zu] (got %zu)", n, params.rest_window);
     return invalid(text);
   }
   if (method == Method::kOfi) {
     if (!std::isfinite(params.ofi_fc) || !(params.ofi_fc > 0.0) || !(params.ofi_fc < 0.5 * params.fs)) {
-      std::snprintf(text, sizeof text, "estimate: ofi_fc must be in (0, fs/2 = %.9g) Hz (got %.9g Hz)",
-                    0.5 * params.fs, params.ofi_fc);
+      std::snprintf(text, sizeof text, "estimate: ofi_fc must be in (0, fs/2 = %.9g) Hz (got %.9g Hz)", 0.5 * params.fs,
+                    params.ofi_fc);
       return invalid(text);
     }
     if (!std::isfinite(params.ofi_beta) || !(params.ofi_beta > 0.0)) {
@@ -89,8 +90,8 @@ struct Segment {
 
 // Trapezoid of the input per lane: I(a)[N−1].
 Lanes trapezoid_total(const Segment& s) {
-  return scan::trapezoid<kLanes>(s.n, s.h, [&](std::size_t k, std::size_t l) { return s.at(k, l); },
-                                 [](std::size_t, std::size_t, double) {});
+  return scan::trapezoid<kLanes>(
+      s.n, s.h, [&](std::size_t k, std::size_t l) { return s.at(k, l); }, [](std::size_t, std::size_t, double) {});
 }
 
 // d = I(v) with v = I(x) for x(k, l) = any per-sample transform of the input, fused in one pass;
@@ -115,7 +116,8 @@ Lanes double_trapezoid(const Segment& s, Integrand&& x, VelocityMap&& vmap) {
 template <bool kProfile>
 Lanes run_cms(const Segment& s) {
   return double_trapezoid<kProfile>(
-      s, [&](std::size_t k, std::size_t l) { return s.at(k, l); }, [](std::size_t, std::size_t, double v) { return v; });
+      s, [&](std::size_t k, std::size_t l) { return s.at(k, l); },
+      [](std::size_t, std::size_t, double v) { return v; });
 }
 
 // LRI: v'[k] = v[k]·(1 − t[k]/T), the multiplicative reset the paper's tables imply (METHODS.md).
@@ -171,9 +173,7 @@ template <bool kProfile>
 Lanes run_ddi(const Segment& s, std::size_t rest, double* v_buf) {
   const Lanes a_s = rest_mean_head(s, rest);
   const Lanes a_e = rest_mean_tail(s, rest);
-  auto corrected = [&](std::size_t k, std::size_t l) {
-    return s.at(k, l) - (a_s[l] + (a_e[l] - a_s[l]) * s.ramp(k));
-  };
+  auto corrected = [&](std::size_t k, std::size_t l) { return s.at(k, l) - (a_s[l] + (a_e[l] - a_s[l]) * s.ramp(k)); };
   for (std::size_t l = 0; l < kLanes; ++l) v_buf[l] = 0.0;
   scan::trapezoid<kLanes>(s.n, s.h, corrected,
                           [&](std::size_t k, std::size_t l, double v) { v_buf[k * kLanes + l] = v; });
@@ -203,8 +203,9 @@ Lanes run_ofi(const Segment& s, const EstimatorParams& p, EstimatorWorkspace& ws
   double* af = buf.lanes_a;
   double* v = buf.lanes_b;
   const std::size_t n = s.n;
-  rest_padded_filtfilt<kLanes>(ws.ofi_filter_, n, rest_mean_head(s, p.rest_window), rest_mean_tail(s, p.rest_window),
-                               [&](std::size_t k, std::size_t l) { return s.at(k, l); }, af);
+  rest_padded_filtfilt<kLanes>(
+      ws.ofi_filter_, n, rest_mean_head(s, p.rest_window), rest_mean_tail(s, p.rest_window),
+      [&](std::size_t k, std::size_t l) { return s.at(k, l); }, af);
 
   // Direct integration vd = S(af) from vd[0] = 0, with max |vd| for the closure test.
   Lanes peak{};
@@ -233,32 +234,40 @@ Lanes run_ofi(const Segment& s, const EstimatorParams& p, EstimatorWorkspace& ws
     // Node j of the reversed signal is node N−1−j; the blend is applied as each vr[k] appears.
     for (std::size_t l = 0; l < kLanes; ++l)
       if (blended[l]) v[(n - 1) * kLanes + l] = (1.0 - w[n - 1]) * v[(n - 1) * kLanes + l];  // + w·vr, vr = 0
-    scan::simpson<kLanes>(n, s.h, [&](std::size_t j, std::size_t l) { return af[(n - 1 - j) * kLanes + l]; },
-                          [&](std::size_t j, std::size_t l, double r) {
-                            if (!blended[l]) return;
-                            const std::size_t k = n - 1 - j;
-                            double& x = v[k * kLanes + l];
-                            x = (1.0 - w[k]) * x + w[k] * (-r);
-                          });
+    scan::simpson<kLanes>(
+        n, s.h, [&](std::size_t j, std::size_t l) { return af[(n - 1 - j) * kLanes + l]; },
+        [&](std::size_t j, std::size_t l, double r) {
+          if (!blended[l]) return;
+          const std::size_t k = n - 1 - j;
+          double& x = v[k * kLanes + l];
+          x = (1.0 - w[k]) * x + w[k] * (-r);
+        });
   }
 
   // d = S(v).
-  return scan::simpson<kLanes>(n, s.h, [&](std::size_t k, std::size_t l) { return v[k * kLanes + l]; },
-                               [&](std::size_t k, std::size_t l, double d) {
-                                 if constexpr (kProfile) s.put(k, l, d);
-                               });
+  return scan::simpson<kLanes>(
+      n, s.h, [&](std::size_t k, std::size_t l) { return v[k * kLanes + l]; },
+      [&](std::size_t k, std::size_t l, double d) {
+        if constexpr (kProfile) s.put(k, l, d);
+      });
 }
 
 template <bool kProfile>
 Lanes run(Method method, const Segment& s, const EstimatorParams& p, EstimatorWorkspace& ws,
           std::array<bool, 3>& blended) {
   switch (method) {
-    case Method::kCms: return run_cms<kProfile>(s);
-    case Method::kLri: return run_lri<kProfile>(s);
-    case Method::kLra: return run_lra<kProfile>(s);
-    case Method::kMsi: return run_msi<kProfile>(s);
-    case Method::kDdi: return run_ddi<kProfile>(s, p.rest_window, detail::view(ws).lanes_a);
-    case Method::kOfi: return run_ofi<kProfile>(s, p, ws, blended);
+    case Method::kCms:
+      return run_cms<kProfile>(s);
+    case Method::kLri:
+      return run_lri<kProfile>(s);
+    case Method::kLra:
+      return run_lra<kProfile>(s);
+    case Method::kMsi:
+      return run_msi<kProfile>(s);
+    case Method::kDdi:
+      return run_ddi<kProfile>(s, p.rest_window, detail::view(ws).lanes_a);
+    case Method::kOfi:
+      return run_ofi<kProfile>(s, p, ws, blended);
   }
   return {};
 }

@@ -31,7 +31,9 @@ void simp_t(std::size_t n, double h, Get&& u, std::span<double> out) {
   scan::simpson_adjoint(n, h, u, [&](std::size_t m, double x) { out[m] += x; });
 }
 
-double ramp(std::size_t k, std::size_t n) { return static_cast<double>(k) / static_cast<double>(n - 1); }
+double ramp(std::size_t k, std::size_t n) {
+  return static_cast<double>(k) / static_cast<double>(n - 1);
+}
 
 void weights_into(Method method, std::size_t n, const EstimatorParams& p, bool blended, const RestPaddedFilter* filter,
                   std::span<double> c, std::span<double> g) {
@@ -56,7 +58,7 @@ void weights_into(Method method, std::size_t n, const EstimatorParams& p, bool b
       trap_t(n, h, from_g, c);
       return;
     }
-    case Method::kMsi: {  // v = I(a) − ā·I(1), I(1)[k] = t[k], ā = I(a)[N−1]/T, d = I(v)
+    case Method::kMsi: {      // v = I(a) − ā·I(1), I(1)[k] = t[k], ā = I(a)[N−1]/T, d = I(v)
       trap_t(n, h, last, g);  // ∂D/∂v; also Iᵀ·e_{N−1}, the weights of I(a)[N−1]
       double through_mean = 0.0;
       for (std::size_t k = 0; k < n; ++k) through_mean += g[k] * ramp(k, n);  // g·t / T
@@ -71,7 +73,7 @@ void weights_into(Method method, std::size_t n, const EstimatorParams& p, bool b
       double to_ve = 0.0;     // v' = v − v_e·t/T, v_e = mean of v over the last window
       for (std::size_t k = 0; k < n; ++k) to_ve += ramp(k, n) * g[k];
       for (std::size_t k = n - rest; k < n; ++k) g[k] -= to_ve * inv_rest;
-      trap_t(n, h, from_g, c);  // ∂D/∂(a − drift)
+      trap_t(n, h, from_g, c);          // ∂D/∂(a − drift)
       double to_as = 0.0, to_ae = 0.0;  // drift = a_s·(1 − t/T) + a_e·t/T
       for (std::size_t k = 0; k < n; ++k) {
         to_as += (1.0 - ramp(k, n)) * c[k];
@@ -86,9 +88,11 @@ void weights_into(Method method, std::size_t n, const EstimatorParams& p, bool b
       if (blended) {
         // v = (1 − w)·vd + w·vr, vd = S(af), vr = −Rev·S·Rev·af.
         const detail::BlendCurve w(n, p.ofi_beta);
-        simp_t(n, h, [&](std::size_t k) { return (1.0 - w(k)) * g[k]; }, c);
-        scan::simpson_adjoint(n, h, [&](std::size_t j) { return w(n - 1 - j) * g[n - 1 - j]; },
-                              [&](std::size_t m, double x) { c[n - 1 - m] -= x; });
+        simp_t(
+            n, h, [&](std::size_t k) { return (1.0 - w(k)) * g[k]; }, c);
+        scan::simpson_adjoint(
+            n, h, [&](std::size_t j) { return w(n - 1 - j) * g[n - 1 - j]; },
+            [&](std::size_t m, double x) { c[n - 1 - m] -= x; });
       } else {
         simp_t(n, h, from_g, c);
       }
@@ -96,6 +100,17 @@ void weights_into(Method method, std::size_t n, const EstimatorParams& p, bool b
       return;
     }
   }
+}
+
+// Weights are allocated per N (estimate() is bounded by its workspace instead): refuse lengths no
+// segment can have rather than let a corrupted N throw std::bad_alloc.
+constexpr std::size_t kMaxWeightSamples = std::size_t{1} << 24;
+
+Expected<void> check_length(std::size_t n) {
+  if (n <= kMaxWeightSamples) return {};
+  char text[120];
+  std::snprintf(text, sizeof text, "method_weights: N = %zu exceeds the supported %zu samples", n, kMaxWeightSamples);
+  return make_error(Errc::kOutOfRange, text);
 }
 
 Expected<void> checked_weights(Method method, std::size_t n, const EstimatorParams& params, bool blended,
@@ -118,6 +133,7 @@ Expected<void> checked_weights(Method method, std::size_t n, const EstimatorPara
 
 Expected<void> method_weights(Method method, std::size_t n, const EstimatorParams& params, bool ofi_blended,
                               std::span<double> c) {
+  if (auto ok = check_length(n); !ok) return ok;
   std::vector<double> scratch(n);
   return checked_weights(method, n, params, ofi_blended, c, scratch);
 }
@@ -182,8 +198,8 @@ NoiseWeightCache::~NoiseWeightCache() = default;
 NoiseWeightCache::NoiseWeightCache(NoiseWeightCache&&) noexcept = default;
 NoiseWeightCache& NoiseWeightCache::operator=(NoiseWeightCache&&) noexcept = default;
 
-Expected<std::span<const double>> NoiseWeightCache::weights(Method method, std::size_t n,
-                                                            const EstimatorParams& params, bool ofi_blended) {
+Expected<std::span<const double>> NoiseWeightCache::weights(Method method, std::size_t n, const EstimatorParams& params,
+                                                            bool ofi_blended) {
   Entry key;
   key.method = method;
   key.n = n;
@@ -202,6 +218,7 @@ Expected<std::span<const double>> NoiseWeightCache::weights(Method method, std::
     }
   }
   if (auto ok = detail::validate(method, n, params); !ok) return ok.error();
+  if (auto ok = check_length(n); !ok) return ok.error();
 
   Entry* slot = nullptr;
   if (entries_.size() < max_entries_) {

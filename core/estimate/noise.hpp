@@ -15,7 +15,7 @@ namespace gaitd::core {
 Expected<void> method_weights(Method method, std::size_t n, const EstimatorParams& params, bool ofi_blended,
                               std::span<double> c);
 
-// sqrt(cᵀRc) for r[j] = σ²·φ^|j|, in O(N).
+// sqrt(cᵀRc) for r[j] = σ²·φ^|j|, in O(N). NaN for σ < 0, a non-finite σ or |φ| ≥ 1.
 double predicted_noise(std::span<const double> c, double sigma, double phi);
 
 // Noise of a global-axis component g = Σ_l w_l·n_l of independent sensor-axis noises
@@ -23,7 +23,8 @@ double predicted_noise(std::span<const double> c, double sigma, double phi);
 double predicted_noise_rotated(std::span<const double> c, const Vec3& weights, const Vec3& sigma, const Vec3& phi);
 
 // Caches weights per (method, N, parameters, branch). Bounded: least recently used entries are
-// evicted beyond `max_entries`. Lookups of a cached key do not allocate.
+// evicted beyond `max_entries`. Lookups of a cached key do not allocate. The returned span stays
+// valid until the next weights() call.
 class NoiseWeightCache {
  public:
   explicit NoiseWeightCache(std::size_t max_entries = 256);

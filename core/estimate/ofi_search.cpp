@@ -12,7 +12,9 @@ namespace gaitd::core {
 
 namespace {
 
-Error invalid(const char* text) { return make_error(Errc::kInvalidArgument, text); }
+Error invalid(const char* text) {
+  return make_error(Errc::kInvalidArgument, text);
+}
 
 Expected<void> validate_search(std::span<const Vec3> acc, double fs, std::size_t rest_window, const OfiConfig& cfg,
                                double sigma, double phi, const EstimatorWorkspace& ws) {
@@ -36,8 +38,8 @@ Expected<void> validate_search(std::span<const Vec3> acc, double fs, std::size_t
     return invalid(text);
   }
   if (cfg.grid < 1) return invalid("ofi_search: ofi grid must have at least 1 candidate");
-  if (!std::isfinite(cfg.fc_min) || !std::isfinite(cfg.fc_max) || !(cfg.fc_min > 0.0) ||
-      !(cfg.fc_max >= cfg.fc_min) || !(cfg.fc_max < 0.5 * fs)) {
+  if (!std::isfinite(cfg.fc_min) || !std::isfinite(cfg.fc_max) || !(cfg.fc_min > 0.0) || !(cfg.fc_max >= cfg.fc_min) ||
+      !(cfg.fc_max < 0.5 * fs)) {
     std::snprintf(text, sizeof text, "ofi_search: need 0 < ofi_fc_min ≤ ofi_fc_max < fs/2 = %.9g Hz (got %.9g, %.9g)",
                   0.5 * fs, cfg.fc_min, cfg.fc_max);
     return invalid(text);
@@ -62,8 +64,7 @@ Expected<void> validate_search(std::span<const Vec3> acc, double fs, std::size_t
 }  // namespace
 
 Expected<OfiSearchResult> ofi_search(std::span<const Vec3> acc, double fs, Axis axis, std::size_t rest_window,
-                                     const OfiConfig& config, double sigma, double phi,
-                                     EstimatorWorkspace& workspace) {
+                                     const OfiConfig& config, double sigma, double phi, EstimatorWorkspace& workspace) {
   if (auto ok = validate_search(acc, fs, rest_window, config, sigma, phi, workspace); !ok) return ok.error();
   const std::size_t n = acc.size();
   const auto ax = static_cast<Eigen::Index>(axis);
@@ -80,8 +81,9 @@ Expected<OfiSearchResult> ofi_search(std::span<const Vec3> acc, double fs, Axis 
   std::span<double> g_velocity(buf.lanes_b, n);
   std::span<double> c_velocity(buf.lanes_b + n, n);
   std::fill(g_velocity.begin(), g_velocity.end(), 0.0);
-  scan::simpson_adjoint(n, h, [n](std::size_t k) { return k == n - 1 ? 1.0 : 0.0; },
-                        [&](std::size_t m, double x) { g_velocity[m] += x; });
+  scan::simpson_adjoint(
+      n, h, [n](std::size_t k) { return k == n - 1 ? 1.0 : 0.0; },
+      [&](std::size_t m, double x) { g_velocity[m] += x; });
 
   std::array<double, 1> m_s{}, m_e{};
   for (std::size_t k = 0; k < rest_window; ++k) m_s[0] += acc[k][ax];
@@ -93,10 +95,12 @@ Expected<OfiSearchResult> ofi_search(std::span<const Vec3> acc, double fs, Axis 
   auto closes = [&](double fc) -> Expected<bool> {
     if (auto ok = detail::ensure_filter(workspace.ofi_filter_, fc, fs); !ok) return ok.error();
     const RestPaddedFilter& f = workspace.ofi_filter_;
-    rest_padded_filtfilt<1>(f, n, m_s, m_e, [&](std::size_t k, std::size_t) { return acc[k][ax]; }, af.data());
+    rest_padded_filtfilt<1>(
+        f, n, m_s, m_e, [&](std::size_t k, std::size_t) { return acc[k][ax]; }, af.data());
     double peak = 0.0;
-    const double end = scan::simpson<1>(n, h, [&](std::size_t k, std::size_t) { return af[k]; },
-                                        [&](std::size_t, std::size_t, double v) { peak = std::max(peak, std::abs(v)); })[0];
+    const double end = scan::simpson<1>(
+        n, h, [&](std::size_t k, std::size_t) { return af[k]; },
+        [&](std::size_t, std::size_t, double v) { peak = std::max(peak, std::abs(v)); })[0];
     std::copy(g_velocity.begin(), g_velocity.end(), c_velocity.begin());
     rest_padded_filtfilt_adjoint(f, rest_window, c_velocity);
     const double sigma_end = predicted_noise(c_velocity, sigma, phi);

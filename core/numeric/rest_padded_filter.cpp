@@ -14,11 +14,12 @@ using Mat2 = std::array<double, 4>;  // row-major
 constexpr Mat2 kIdentity = {1.0, 0.0, 0.0, 1.0};
 
 Mat2 mul(const Mat2& x, const Mat2& y) {
-  return {x[0] * y[0] + x[1] * y[2], x[0] * y[1] + x[1] * y[3], x[2] * y[0] + x[3] * y[2],
-          x[2] * y[1] + x[3] * y[3]};
+  return {x[0] * y[0] + x[1] * y[2], x[0] * y[1] + x[1] * y[3], x[2] * y[0] + x[3] * y[2], x[2] * y[1] + x[3] * y[3]};
 }
 
-Mat2 add(const Mat2& x, const Mat2& y) { return {x[0] + y[0], x[1] + y[1], x[2] + y[2], x[3] + y[3]}; }
+Mat2 add(const Mat2& x, const Mat2& y) {
+  return {x[0] + y[0], x[1] + y[1], x[2] + y[2], x[3] + y[3]};
+}
 
 Mat2 power(Mat2 base, std::uint64_t e) {
   Mat2 result = kIdentity;

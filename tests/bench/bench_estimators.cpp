@@ -1,9 +1,8 @@
 // Throughput of the estimators (docs/PERFORMANCE.md, "Estimators"): samples/s through each method
 // and through all six together on one 3-D segment of N = 870 samples (1.7 s at 512 Hz: a Table 2
 // stroke with LS-profile noise), plus the per-segment noise prediction and the OFI search.
-#include <benchmark/benchmark.h>
-
 #include <algorithm>
+#include <benchmark/benchmark.h>
 #include <cmath>
 #include <numbers>
 #include <random>

@@ -1,41 +1,30 @@
 // No heap allocation in estimate() once the workspace is reserved, nor in a cached weight lookup
 // (the pipeline calls both on its hot path). A counting global operator new proves it.
+#include <cstddef>
 #include <gtest/gtest.h>
-
-#include <atomic>
-#include <cstdlib>
-#include <new>
 #include <vector>
 
 #include "core/estimate/noise.hpp"
 #include "core/estimate/ofi_search.hpp"
 #include "test_support.hpp"
 
-namespace {
-std::atomic<std::size_t> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+// counting_new.cpp replaces the global operator new (in its own translation unit, so the compiler
+// never inlines a malloc-based new next to a free-based delete and warns about the pair).
+std::size_t gaitd_test_allocation_count();
 
 namespace gaitd::core {
 namespace {
 
-std::size_t allocations() { return g_allocations.load(std::memory_order_relaxed); }
+std::size_t allocations() {
+  return gaitd_test_allocation_count();
+}
 
 TEST(EstimatorAllocation, CountingOperatorNewSeesAllocations) {
   const std::size_t before = allocations();
-  auto* v = new std::vector<double>(100);
-  delete v;
-  EXPECT_GE(allocations() - before, 2u);  // the counter works, so a zero below means something
+  std::vector<double> v(100, 1.0);
+  volatile double sink = v[7];
+  (void)sink;
+  EXPECT_GE(allocations() - before, 1u);  // the counter works, so a zero below means something
 }
 
 TEST(EstimatorAllocation, EstimateDoesNotAllocateOnceReserved) {

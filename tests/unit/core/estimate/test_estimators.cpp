@@ -1,8 +1,7 @@
 // estimate(): each method against its analytic property (METHODS.md), against a literal
 // one-axis implementation of METHODS.md, and on bad input.
-#include <gtest/gtest.h>
-
 #include <cmath>
+#include <gtest/gtest.h>
 #include <limits>
 #include <random>
 #include <vector>
@@ -96,9 +95,9 @@ TEST(Estimators, DdiRemovesAtLeast99PercentOfALinearAccelerationDrift) {
   const Vec3 ddi_effect = run(Method::kDdi, drifted, p).displacement - ddi_clean;
   const Vec3 ddi_offset = run(Method::kDdi, offset, p).displacement - ddi_clean;
   for (int l = 0; l < 3; ++l) {
-    EXPECT_GT(std::abs(cms_effect[l]), 0.03) << l;                         // the drift matters to CMS…
+    EXPECT_GT(std::abs(cms_effect[l]), 0.03) << l;                            // the drift matters to CMS…
     EXPECT_LE(std::abs(ddi_effect[l]), 0.01 * std::abs(cms_effect[l])) << l;  // …and hardly to DDI
-    EXPECT_NEAR(ddi_offset[l], 0.0, 1e-12) << l;  // a pure offset is removed to rounding
+    EXPECT_NEAR(ddi_offset[l], 0.0, 1e-12) << l;                              // a pure offset is removed to rounding
   }
   // On the clean stroke DDI is the distance (the rest windows are truly at rest).
   EXPECT_NEAR(ddi_clean.z(), stroke.distance, 1e-4 * stroke.distance);
@@ -194,11 +193,16 @@ TEST(Estimators, RejectsBadParameters) {
     bool ofi_only;
   };
   const Bad cases[] = {
-      {params(0.0, 1), "fs", false},          {params(-5.0, 1), "fs", false},
-      {params(kNan, 1), "fs", false},         {params(kInf, 1), "fs", false},
-      {params(100.0, 0), "rest_window", false}, {params(100.0, 51), "rest_window", false},
-      {params(100.0, 5, 50.0), "ofi_fc", true}, {params(100.0, 5, 80.0), "ofi_fc", true},
-      {params(100.0, 5, 0.0), "ofi_fc", true},  {params(100.0, 5, kNan), "ofi_fc", true},
+      {params(0.0, 1), "fs", false},
+      {params(-5.0, 1), "fs", false},
+      {params(kNan, 1), "fs", false},
+      {params(kInf, 1), "fs", false},
+      {params(100.0, 0), "rest_window", false},
+      {params(100.0, 51), "rest_window", false},
+      {params(100.0, 5, 50.0), "ofi_fc", true},
+      {params(100.0, 5, 80.0), "ofi_fc", true},
+      {params(100.0, 5, 0.0), "ofi_fc", true},
+      {params(100.0, 5, kNan), "ofi_fc", true},
       {params(100.0, 5, 1e-300), "fs/fc", true},
   };
   for (const Bad& b : cases) {

@@ -1,7 +1,6 @@
 // Cumulative trapezoid and Simpson (METHODS.md "Notation") and their adjoints.
-#include <gtest/gtest.h>
-
 #include <cmath>
+#include <gtest/gtest.h>
 #include <random>
 #include <vector>
 
@@ -16,10 +15,18 @@ std::vector<double> sampled(std::size_t n, double h, double (*f)(double)) {
   return y;
 }
 
-double linear(double t) { return 3.0 - 2.5 * t; }
-double linear_integral(double t) { return 3.0 * t - 1.25 * t * t; }
-double cubic(double t) { return 1.0 - 2.0 * t + 0.5 * t * t + 3.0 * t * t * t; }
-double cubic_integral(double t) { return t - t * t + t * t * t / 6.0 + 0.75 * t * t * t * t; }
+double linear(double t) {
+  return 3.0 - 2.5 * t;
+}
+double linear_integral(double t) {
+  return 3.0 * t - 1.25 * t * t;
+}
+double cubic(double t) {
+  return 1.0 - 2.0 * t + 0.5 * t * t + 3.0 * t * t * t;
+}
+double cubic_integral(double t) {
+  return t - t * t + t * t * t / 6.0 + 0.75 * t * t * t * t;
+}
 
 TEST(Integrate, TrapezoidIsExactForLinear) {
   for (std::size_t n : {1u, 2u, 3u, 10u, 101u}) {

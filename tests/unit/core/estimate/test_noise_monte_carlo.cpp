@@ -2,10 +2,9 @@
 // AR(1) sensor noise of the three Table 3 profiles through estimate(), for every method, at
 // N ∈ {50, 200, 870, 2100}. 12 000 realisations per case (4 000 calls × 3 independent axes): the
 // relative standard error of an RMS estimate is 1/sqrt(2M) ≈ 0.65 %, so the 5 % tolerance is ≈ 8 σ.
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <cstdio>
+#include <gtest/gtest.h>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -114,7 +113,7 @@ TEST(NoiseMonteCarlo, PredictionMatchesSimulationForEveryMethod) {
           for (int l = 0; l < 3; ++l) {
             ASSERT_EQ(r->ofi_blended[l], branch == 0) << "the noise flipped the OFI branch";
             acc[branch == 0 ? static_cast<std::size_t>(Method::kOfi) : kMethodCount].add(r->displacement[l] -
-                                                                                          base.displacement[l]);
+                                                                                         base.displacement[l]);
           }
         }
       }

@@ -1,8 +1,7 @@
 // Noise model: adjoint weights against impulse responses of estimate() (c[k] = D(e_k), the slow
 // way), predicted_noise against the explicit quadratic form, and the weight cache.
-#include <gtest/gtest.h>
-
 #include <cmath>
+#include <gtest/gtest.h>
 #include <random>
 #include <vector>
 
@@ -147,8 +146,8 @@ TEST(NoiseWeights, RotatedNoiseCombinesIndependentAxes) {
   std::vector<double> c(40);
   for (std::size_t k = 0; k < c.size(); ++k) c[k] = std::sin(0.3 * static_cast<double>(k));
   const Vec3 w(0.6, 0.0, 0.8), sigma(0.01, 0.5, 0.02), phi(0.2, 0.9, 0.7);
-  const double expected = std::sqrt(0.36 * std::pow(quadratic_form(c, 0.01, 0.2), 2) +
-                                    0.64 * std::pow(quadratic_form(c, 0.02, 0.7), 2));
+  const double expected =
+      std::sqrt(0.36 * std::pow(quadratic_form(c, 0.01, 0.2), 2) + 0.64 * std::pow(quadratic_form(c, 0.02, 0.7), 2));
   EXPECT_NEAR(predicted_noise_rotated(c, w, sigma, phi), expected, 1e-12 * expected);
 }
 
@@ -191,6 +190,9 @@ TEST(NoiseWeightCache, ReportsErrorsWithoutCachingThem) {
   p.ofi_fc = 0.5;
   EXPECT_TRUE(cache.weights(Method::kOfi, 50, p, true));
   EXPECT_FALSE(cache.weights(Method::kCms, 1, p, false));
+  auto huge = cache.weights(Method::kCms, std::size_t{1} << 40, p, false);  // refused, not bad_alloc
+  ASSERT_FALSE(huge);
+  EXPECT_EQ(huge.error().code, Errc::kOutOfRange);
 }
 
 }  // namespace

@@ -1,7 +1,6 @@
 // OFI cut-off search (METHODS.md OFI step 2) and OFI on the Table 2 strokes with the chosen fc.
-#include <gtest/gtest.h>
-
 #include <cmath>
+#include <gtest/gtest.h>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -18,8 +17,8 @@ struct Experiment {
 };
 
 // tests/data/paper/table2_experiments.csv: 4 cm and 40 cm at 1 … 100 cm/s.
-constexpr Experiment kTable2[] = {{1, 0.04, 0.01},  {2, 0.04, 0.025}, {3, 0.04, 0.05}, {4, 0.04, 0.10},
-                                  {5, 0.40, 0.10},  {6, 0.40, 0.25},  {7, 0.40, 0.50}, {8, 0.40, 1.00}};
+constexpr Experiment kTable2[] = {{1, 0.04, 0.01}, {2, 0.04, 0.025}, {3, 0.04, 0.05}, {4, 0.04, 0.10},
+                                  {5, 0.40, 0.10}, {6, 0.40, 0.25},  {7, 0.40, 0.50}, {8, 0.40, 1.00}};
 
 test::Stroke table2_stroke(const Experiment& e, double fs) {
   test::Stroke s;
@@ -193,8 +192,8 @@ TEST(OfiSearch, RejectsBadInput) {
   const std::size_t rest = s.margin_samples();
   EstimatorWorkspace ws(a.size());
   const OfiConfig good;
-  auto fails = [&](std::span<const Vec3> acc, double fs, std::size_t r, const OfiConfig& cfg, double sigma,
-                   double phi, EstimatorWorkspace& w) {
+  auto fails = [&](std::span<const Vec3> acc, double fs, std::size_t r, const OfiConfig& cfg, double sigma, double phi,
+                   EstimatorWorkspace& w) {
     auto out = ofi_search(acc, fs, Axis::kZ, r, cfg, sigma, phi, w);
     if (out) return false;
     EXPECT_EQ(out.error().code, Errc::kInvalidArgument);

@@ -1,9 +1,8 @@
 // The rest-padded zero-phase filter without materialised padding equals filtfilt over the padded
 // signal built for real (METHODS.md OFI step 1), and its adjoint is its transpose.
-#include <gtest/gtest.h>
-
 #include <algorithm>
 #include <cmath>
+#include <gtest/gtest.h>
 #include <random>
 #include <vector>
 
@@ -19,7 +18,8 @@ std::vector<double> closed_form(const RestPaddedFilter& f, const std::vector<dou
   for (std::size_t k = 0; k < rest; ++k) m_s[0] += x[k] / static_cast<double>(rest);
   for (std::size_t k = n - rest; k < n; ++k) m_e[0] += x[k] / static_cast<double>(rest);
   std::vector<double> out(n);
-  rest_padded_filtfilt<1>(f, n, m_s, m_e, [&](std::size_t k, std::size_t) { return x[k]; }, out.data());
+  rest_padded_filtfilt<1>(
+      f, n, m_s, m_e, [&](std::size_t k, std::size_t) { return x[k]; }, out.data());
   return out;
 }
 
@@ -35,9 +35,9 @@ struct Case {
 };
 
 const Case kCases[] = {
-    {0.01, 512.0, 871, 26},  // L = 51 200: the longest padding the defaults allow
+    {0.01, 512.0, 871, 26},   // L = 51 200: the longest padding the defaults allow
     {0.001, 512.0, 400, 20},  // L = 512 000, beyond the defaults
-    {0.05, 512.0, 300, 10}, {0.5, 120.0, 61, 6}, {2.0, 100.0, 7, 2}, {20.0, 100.0, 40, 40}, {0.3, 200.0, 2, 1},
+    {0.05, 512.0, 300, 10},  {0.5, 120.0, 61, 6}, {2.0, 100.0, 7, 2}, {20.0, 100.0, 40, 40}, {0.3, 200.0, 2, 1},
 };
 
 TEST(RestPaddedFilter, EqualsFiltfiltOverMaterialisedPadding) {
@@ -56,8 +56,7 @@ TEST(RestPaddedFilter, EqualsFiltfiltOverMaterialisedPadding) {
     const std::vector<double> ref = test::padded_filtfilt(f->q, x, c.rest, c.fs, c.fc);
     const std::vector<double> got = closed_form(*f, x, c.rest);
     const double scale = max_abs(ref);
-    for (std::size_t k = 0; k < c.n; ++k)
-      ASSERT_NEAR(got[k], ref[k], 1e-9 * scale) << "fc " << c.fc << " k " << k;
+    for (std::size_t k = 0; k < c.n; ++k) ASSERT_NEAR(got[k], ref[k], 1e-9 * scale) << "fc " << c.fc << " k " << k;
   }
 }
 
@@ -87,7 +86,8 @@ TEST(RestPaddedFilter, LanesAreIndependent) {
     for (std::size_t k = n - rest; k < n; ++k) m_e[l] += (*xs[l])[k] / rest;
   }
   std::vector<double> out(3 * n);
-  rest_padded_filtfilt<3>(*f, n, m_s, m_e, [&](std::size_t k, std::size_t l) { return (*xs[l])[k]; }, out.data());
+  rest_padded_filtfilt<3>(
+      *f, n, m_s, m_e, [&](std::size_t k, std::size_t l) { return (*xs[l])[k]; }, out.data());
   for (int l = 0; l < 3; ++l) {
     const std::vector<double> single = closed_form(*f, *xs[l], rest);
     for (std::size_t k = 0; k < n; ++k) EXPECT_EQ(out[3 * k + l], single[k]);
