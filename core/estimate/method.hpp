@@ -13,8 +13,8 @@ inline constexpr std::array<Method, kMethodCount> kAllMethods = {Method::kCms, M
                                                                  Method::kMsi, Method::kOfi, Method::kDdi};
 
 constexpr std::string_view method_name(Method m) {
-  constexpr std::array<std::string_view, kMethodCount> names = {"cms", "lri", "lra", "msi", "ofi", "ddi"};
-  return names[static_cast<std::size_t>(m)];
+  constexpr std::array<std::string_view, kMethodCount> kNames = {"cms", "lri", "lra", "msi", "ofi", "ddi"};
+  return kNames[static_cast<std::size_t>(m)];
 }
 
 constexpr std::optional<Method> parse_method(std::string_view s) {

@@ -51,7 +51,7 @@ template <std::size_t kLanes, class Get>
 inline void rest_padded_filtfilt(const RestPaddedFilter& f, std::size_t n, const std::array<double, kLanes>& m_s,
                                  const std::array<double, kLanes>& m_e, Get&& x, double* out) {
   const double b0 = f.q.b[0], a2 = f.q.a[2], delta = f.delta;
-  std::array<double, kLanes> w0, w1;
+  std::array<double, kLanes> w0{}, w1{};
   for (std::size_t l = 0; l < kLanes; ++l) {
     w0[l] = 0.0;
     w1[l] = b0 * m_s[l];

@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 #include <charconv>
 #include <cstdio>
+#include <exception>
 #include <iostream>
 #include <string>
 #include <string_view>
@@ -47,7 +48,9 @@ bool parse_sample(const std::string& line, Vec3& out) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace {
+
+int run(int argc, char** argv) {
   using namespace gaitd::core;
   CLI::App app{"Per-method displacement of one segment read from stdin (test helper)"};
   EstimatorParams params;
@@ -125,4 +128,15 @@ int main(int argc, char** argv) {
     std::printf("\n");
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {  // std::bad_alloc on an absurdly long input, I/O failures
+    std::fprintf(stderr, "estimate_tool: %s\n", e.what());
+    return 1;
+  }
 }

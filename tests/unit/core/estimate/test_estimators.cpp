@@ -189,8 +189,8 @@ TEST(Estimators, RejectsBadParameters) {
   const std::vector<Vec3> a(50, Vec3::Ones());
   struct Bad {
     EstimatorParams p;
-    const char* word;
-    bool ofi_only;
+    const char* word = "";
+    bool ofi_only = false;
   };
   const Bad cases[] = {
       {params(0.0, 1), "fs", false},
@@ -269,9 +269,10 @@ TEST(Estimators, HugeValuesAreLinearOrFlagged) {
       const EstimateResult small = run(m, a, p);
       const EstimateResult r = run(m, big, p);
       if (r.finite) {
-        for (int l = 0; l < 3; ++l)
+        for (int l = 0; l < 3; ++l) {
           EXPECT_NEAR(r.displacement[l] / scale, small.displacement[l], 1e-9 * std::abs(small.displacement[l]) + 1e-300)
               << method_name(m) << " " << scale;
+        }
       } else {
         EXPECT_TRUE(std::isnan(r.displacement.x()));
       }
