@@ -165,8 +165,10 @@ SegmentEvent Segmenter::push(const MotionSample& sample) {
     ++rejected_;
     return SegmentEvent::kNone;
   }
-  if (!sample.acc.allFinite() || !std::isfinite(sample.t)) {
-    // Not a sample the estimators could use: count it, and flag the hole it leaves as a gap.
+  // allFinite() first: Eigen's maxCoeff() may skip a NaN.
+  if (!sample.acc.allFinite() || !(sample.acc.cwiseAbs().maxCoeff() <= kMaxAcceleration) || !std::isfinite(sample.t)) {
+    // Not a sample the estimators could use (NaN, infinite, or beyond any accelerometer, where
+    // the rest-level arithmetic could overflow): count it, and flag the hole it leaves as a gap.
     ++rejected_;
     pending_lost_ = saturating_add(pending_lost_, saturating_add(sample.lost_before, 1));
     return SegmentEvent::kNone;

@@ -64,6 +64,8 @@ class Segmenter {
   Segmenter(const SegmentationConfig& config, std::optional<double> ddi_window_s, double fs, double sigma);
 
   static constexpr double kMinSigma = 1e-4;  // m/s²
+  // Samples beyond this (10⁵ g) are garbage, refused like non-finite ones.
+  static constexpr double kMaxAcceleration = 1e6;  // m/s²
   // The buffer never holds more than this many samples, whatever max_segment_s·fs asks for.
   static constexpr std::size_t kMaxCapacity = std::size_t{1} << 20;
 
@@ -82,8 +84,8 @@ class Segmenter {
 
   double sigma() const { return sigma_; }
   std::size_t capacity() const { return buffer_.size(); }
-  // Samples refused: non-finite acceleration (counted as lost before the next sample) or an
-  // unusable configuration.
+  // Samples refused: non-finite or beyond kMaxAcceleration (counted as lost before the next
+  // sample), or any sample under an unusable configuration.
   std::uint64_t rejected_samples() const { return rejected_; }
   // Marks dropped because more than kMaxPendingMarks arrived between two samples.
   std::uint64_t dropped_marks() const { return dropped_marks_; }

@@ -357,15 +357,21 @@ TEST(Segmenter, GapsAndNonFiniteSamples) {
   samples[101].lost_before = 2;  // first sample of window 2: outside
   samples[250].acc.x() = std::nan("");
   samples[250].lost_before = 1;  // refused: 1 + 1 lost before sample 251
-  const auto run = segment_all(seg, samples);
+  samples[270].acc.z() = std::nan("");  // NaN on another axis (Eigen's maxCoeff may skip it)
+  samples[330].acc.z() = 1e300;         // beyond any accelerometer: refused too
+  const auto run = segment_all(seg, samples, 0, true);
   ASSERT_GE(run.closed.size(), 3u);
   EXPECT_EQ(run.closed[0].quality, kQualityGap);
   EXPECT_EQ(run.closed[0].lost, 3u);
   EXPECT_EQ(run.closed[1].quality, 0u);
   EXPECT_EQ(run.closed[1].lost, 0u);
   EXPECT_EQ(run.closed[2].quality, kQualityGap);
-  EXPECT_EQ(run.closed[2].lost, 2u);
-  EXPECT_EQ(seg.rejected_samples(), 1u);
+  EXPECT_EQ(run.closed[2].lost, 3u);  // 2 before sample 251, 1 before 271
+  EXPECT_EQ(seg.rejected_samples(), 3u);
+  ASSERT_GE(run.closed.size(), 3u);
+  for (const auto& c : run.closed) {
+    for (const Vec3& a : c.acc) EXPECT_TRUE(a.allFinite());
+  }
 }
 
 TEST(Segmenter, SaturatedSamplesFlagTheSegment) {

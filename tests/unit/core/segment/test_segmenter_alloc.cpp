@@ -11,6 +11,9 @@
 
 namespace {
 std::atomic<long> g_allocations{0};
+// Not inlined: GCC would otherwise see free() applied to what it knows as operator new's result
+// and warn (-Wmismatched-new-delete), though this pair allocates with malloc itself.
+[[gnu::noinline]] void release(void* p) noexcept { std::free(p); }
 }  // namespace
 
 void* operator new(std::size_t size) {
@@ -22,16 +25,16 @@ void* operator new[](std::size_t size) {
   return operator new(size);
 }
 void operator delete(void* p) noexcept {
-  std::free(p);
+  release(p);
 }
 void operator delete[](void* p) noexcept {
-  std::free(p);
+  release(p);
 }
 void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
+  release(p);
 }
 void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
+  release(p);
 }
 
 namespace gaitd::core {
