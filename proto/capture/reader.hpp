@@ -69,6 +69,8 @@ class CaptureReader {
   static Expected<CaptureReader> open(const std::filesystem::path& path);
   // Reads from memory that the caller keeps alive; `name` stands for the file in messages.
   static Expected<CaptureReader> from_memory(std::string name, std::span<const std::uint8_t> bytes);
+  // The bytes are borrowed, so a temporary buffer would dangle.
+  static Expected<CaptureReader> from_memory(std::string name, std::vector<std::uint8_t>&& bytes) = delete;
 
   CaptureReader(CaptureReader&& other) noexcept;
   CaptureReader& operator=(CaptureReader&& other) noexcept;

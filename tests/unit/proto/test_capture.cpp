@@ -367,7 +367,8 @@ std::vector<std::uint8_t> with_version(std::vector<std::uint8_t> bytes, std::uin
 
 TEST(Capture, NewerMinorIsReadNewerMajorIsRefused) {
   const RawFile f = raw_file(3, true, 9);
-  auto minor = CaptureReader::from_memory("minor", with_version(f.bytes, kFormatMajor, kFormatMinor + 3));
+  const auto minor_bytes = with_version(f.bytes, kFormatMajor, kFormatMinor + 3);
+  auto minor = CaptureReader::from_memory("minor", minor_bytes);
   ASSERT_TRUE(minor);
   EXPECT_EQ(minor->header().minor, kFormatMinor + 3);
   EXPECT_EQ(read_all(*minor).size(), 4u);
@@ -376,7 +377,8 @@ TEST(Capture, NewerMinorIsReadNewerMajorIsRefused) {
   ASSERT_FALSE(major);
   EXPECT_EQ(major.error().code, Errc::kUnsupported);
   EXPECT_NE(major.error().message.find("format 2.0"), std::string::npos) << major.error().message;
-  EXPECT_FALSE(CaptureReader::from_memory("zero", with_version(f.bytes, 0, 0)));
+  const auto zero_bytes = with_version(f.bytes, 0, 0);
+  EXPECT_FALSE(CaptureReader::from_memory("zero", zero_bytes));
 }
 
 TEST(Capture, HostileHeaderIsRefusedWithoutAllocatingIt) {
