@@ -330,7 +330,8 @@ std::string encode_segment(const core::SegmentEventInfo& event, std::string_view
       w.end_array();
     };
     w.key("profile").begin_object();
-    w.field("t0", profile->t0).field("dt", profile->dt * static_cast<double>(stride));
+    w.field("t0", profile->t0);
+    w.finite_field("dt", profile->dt * static_cast<double>(stride));
     series("acc", profile->acc);
     series("velocity", profile->velocity);
     series("position", profile->position);
