@@ -113,9 +113,15 @@ Expected<bool> ReplayTransport::load_chunk() {
   if (speed_ == 0.0) {
     due_ns_ = std::numeric_limits<std::int64_t>::min();
   } else {
-    // A recorded time earlier than the first (clock step, interleaved devices) is simply due now.
-    const double offset = static_cast<double>(chunk_.host_ns - first_host_ns_) / speed_;
-    due_ns_ = start_ns_ + static_cast<std::int64_t>(std::llround(std::max(0.0, offset)));
+    // Recorded times are untrusted (a capture may hold anything that passed its CRC): the offset is
+    // computed in double and saturated, never in overflowing integers. A time earlier than the
+    // first (clock step, interleaved devices) is simply due now.
+    // 4e18 ns is 126 years, beyond any recording; the clamp keeps the conversion defined.
+    const double offset =
+        std::clamp((static_cast<double>(chunk_.host_ns) - static_cast<double>(first_host_ns_)) / speed_, 0.0, 4e18);
+    if (__builtin_add_overflow(start_ns_, static_cast<std::int64_t>(offset), &due_ns_)) {
+      due_ns_ = std::numeric_limits<std::int64_t>::max();
+    }
   }
   return true;
 }
@@ -136,7 +142,11 @@ Expected<std::size_t> ReplayTransport::read(std::span<std::uint8_t> buffer, std:
     if (timeout_ns <= 0) return std::size_t{0};
     // The injected clock says how long to wait; a real sleep does the waiting. With a ManualClock
     // the sleep ends without the clock moving and the read times out, which is what a test wants.
-    std::this_thread::sleep_for(std::chrono::nanoseconds(std::min(due_ns_ - now, timeout_ns)));
+    std::int64_t wait_ns = timeout_ns;
+    if (std::int64_t until_due = 0; !__builtin_sub_overflow(due_ns_, now, &until_due)) {
+      wait_ns = std::min(wait_ns, until_due);
+    }
+    std::this_thread::sleep_for(std::chrono::nanoseconds(wait_ns));
     now = clock_->now_ns();
     if (now < due_ns_) return std::size_t{0};
   }

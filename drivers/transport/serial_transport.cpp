@@ -8,6 +8,7 @@
 #include <fcntl.h>
 #include <filesystem>
 #include <libserialport.h>
+#include <limits>
 #include <linux/serial.h>
 #include <poll.h>
 #include <sys/ioctl.h>
@@ -21,6 +22,15 @@ namespace {
 std::int64_t steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+
+// now + timeout, saturated: a caller may pass INT64_MAX for "as long as it takes".
+std::int64_t deadline_after(std::int64_t timeout_ns) {
+  std::int64_t deadline = 0;
+  if (__builtin_add_overflow(steady_ns(), std::max<std::int64_t>(0, timeout_ns), &deadline)) {
+    deadline = std::numeric_limits<std::int64_t>::max();
+  }
+  return deadline;
 }
 
 int ceil_ms(std::int64_t ns) {
@@ -207,7 +217,7 @@ void SerialTransport::enable_low_latency() {
 
 Expected<std::size_t> SerialTransport::read(std::span<std::uint8_t> buffer, std::int64_t timeout_ns) {
   if (buffer.empty()) return std::size_t{0};
-  const std::int64_t deadline = steady_ns() + std::max<std::int64_t>(0, timeout_ns);
+  const std::int64_t deadline = deadline_after(timeout_ns);
   while (true) {
     pollfd pfd{fd_, POLLIN, 0};
     const int ready = ::poll(&pfd, 1, ceil_ms(deadline - steady_ns()));
@@ -232,7 +242,7 @@ Expected<std::size_t> SerialTransport::read(std::span<std::uint8_t> buffer, std:
 
 Expected<void> SerialTransport::write(std::span<const std::uint8_t> bytes) {
   std::size_t done = 0;
-  const std::int64_t deadline = steady_ns() + options_.write_timeout_ns;
+  const std::int64_t deadline = deadline_after(options_.write_timeout_ns);
   while (done < bytes.size()) {
     const int timeout_ms = ceil_ms(deadline - steady_ns());
     if (timeout_ms == 0) {

@@ -8,6 +8,7 @@
 #include <climits>
 #include <fstream>
 #include <libusb.h>
+#include <limits>
 #include <utility>
 
 namespace gaitd::drivers {
@@ -16,6 +17,15 @@ namespace {
 std::int64_t steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+
+// now + timeout, saturated: a caller may pass INT64_MAX for "as long as it takes".
+std::int64_t deadline_after(std::int64_t timeout_ns) {
+  std::int64_t deadline = 0;
+  if (__builtin_add_overflow(steady_ns(), std::max<std::int64_t>(0, timeout_ns), &deadline)) {
+    deadline = std::numeric_limits<std::int64_t>::max();
+  }
+  return deadline;
 }
 
 std::string usb_error_text(int code) {
@@ -289,7 +299,7 @@ void UsbTransport::close() {
   }
   // Cancelled transfers complete through the event loop; wait for them, boundedly (an unplugged
   // device reaps them at once, a live one within a frame).
-  const std::int64_t deadline = steady_ns() + 2'000'000'000;
+  const std::int64_t deadline = deadline_after(2'000'000'000);
   const auto in_flight = [this] {
     return std::any_of(slots_.begin(), slots_.end(), [](const Slot& s) { return s.in_flight; });
   };
@@ -426,7 +436,7 @@ Expected<void> UsbTransport::handle_events(std::int64_t timeout_ns) {
 
 Expected<std::size_t> UsbTransport::read(std::span<std::uint8_t> buffer, std::int64_t timeout_ns) {
   if (buffer.empty()) return std::size_t{0};
-  const std::int64_t deadline = steady_ns() + std::max<std::int64_t>(0, timeout_ns);
+  const std::int64_t deadline = deadline_after(timeout_ns);
   while (true) {
     if (ready_count_ > 0) return drain(buffer);
     if (auto failed = failure()) return *failed;
@@ -445,7 +455,7 @@ Expected<void> UsbTransport::write(std::span<const std::uint8_t> bytes) {
   }
   std::size_t done = 0;
   bool cleared = false;
-  const std::int64_t deadline = steady_ns() + write_timeout_ns_;
+  const std::int64_t deadline = deadline_after(write_timeout_ns_);
   while (done < bytes.size()) {
     const std::int64_t left_ms = (deadline - steady_ns()) / 1'000'000;
     if (left_ms <= 0) {
