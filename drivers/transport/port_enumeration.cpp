@@ -5,6 +5,8 @@
 #include <libusb.h>
 #include <memory>
 
+#include "drivers/transport/pty_transport.hpp"
+#include "drivers/transport/serial_transport.hpp"
 #include "drivers/transport/usb_transport.hpp"
 
 namespace gaitd::drivers {
@@ -148,6 +150,38 @@ PortListing list_ports() {
   listing.ports = std::move(serial);
   listing.ports.insert(listing.ports.end(), std::make_move_iterator(usb.begin()), std::make_move_iterator(usb.end()));
   return listing;
+}
+
+Expected<OpenedPort> open_port(const std::string& port, std::uint32_t baud) {
+  if (port.rfind("usb:", 0) == 0) {
+    auto usb = UsbTransport::open(port);
+    if (!usb) return usb.error();
+    OpenedPort opened;
+    opened.note = (*usb)->describe() + ": native USB, interface " + std::to_string((*usb)->interface_number()) +
+                  ((*usb)->kernel_driver_detached() ? ", kernel driver detached" : "");
+    opened.transport = std::move(*usb);
+    return opened;
+  }
+  const std::uint32_t line_baud = baud == 0 ? 115200 : baud;
+  auto serial =
+      SerialTransport::open(port, {.baud = line_baud, .low_latency = true, .write_timeout_ns = 2'000'000'000});
+  if (serial) {
+    OpenedPort opened;
+    opened.note = port + ": serial, " + std::to_string(line_baud) + " 8N1, low latency " +
+                  low_latency_name((*serial)->low_latency());
+    if (!(*serial)->low_latency_detail().empty()) opened.note += " (" + (*serial)->low_latency_detail() + ")";
+    opened.transport = std::move(*serial);
+    return opened;
+  }
+  if (serial.error().code != Errc::kUnsupported) return serial.error();
+  // Not a serial port of the kernel's tty class: a pty (emulators, tests) or another tty the
+  // termios backend can still drive.
+  auto pty = PtyTransport::open(port, line_baud);
+  if (!pty) return pty.error();
+  OpenedPort opened;
+  opened.note = port + ": termios (not a serial port libserialport knows), " + std::to_string(line_baud) + " 8N1";
+  opened.transport = std::move(*pty);
+  return opened;
 }
 
 }  // namespace gaitd::drivers

@@ -1,13 +1,16 @@
 #pragma once
-// What is plugged in: serial ports (libserialport, with the USB identity of USB-serial adapters and
-// the address of Bluetooth rfcomm ports) and native Xsens USB devices (libusb, 2639:00xx). Used by
-// the daemon's `port = "auto"` detection and by `gaitctl devices`; docs/devices/ports.md explains
-// the names. Matching a port to a driver family is the registry's job (DriverFactory::claims_usb).
+// What is plugged in, and how to open it: serial ports (libserialport, with the USB identity of
+// USB-serial adapters and the address of Bluetooth rfcomm ports) and native Xsens USB devices
+// (libusb, 2639:00xx). Used by the daemon's `port = "auto"` detection and by `gaitctl devices`;
+// docs/devices/ports.md explains the names. Matching a port to a driver family is the registry's
+// job (DriverFactory::claims_usb).
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "core/expected.hpp"
+#include "drivers/transport/transport.hpp"
 
 namespace gaitd::drivers {
 
@@ -51,5 +54,15 @@ struct PortListing {
 };
 // Both lists, cross-linked through same_device_as. Never fails as a whole.
 PortListing list_ports();
+
+// Opens what a [[device]] `port` names (except "auto" and "emulate:", which the daemon resolves):
+// "usb:VID:PID[:SERIAL]" with UsbTransport; a path with SerialTransport, or with PtyTransport when
+// libserialport does not know it as a serial port (pseudo-terminals, emulators). `note` says what
+// the daemon should log once: the transport chosen and, for serial ports, the low-latency state.
+struct OpenedPort {
+  std::unique_ptr<Transport> transport;
+  std::string note;
+};
+Expected<OpenedPort> open_port(const std::string& port, std::uint32_t baud);
 
 }  // namespace gaitd::drivers

@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 #include <string>
 #include <unistd.h>
+#include <vector>
 
+#include "drivers/transport/port_enumeration.hpp"
 #include "drivers/transport/pty_transport.hpp"
 #include "drivers/transport/serial_transport.hpp"
 #include "drivers/transport/usb_transport.hpp"
@@ -90,6 +92,32 @@ TEST(SerialPort, MissingPortAndBadBaudAreNamed) {
   EXPECT_EQ(empty.error().code, Errc::kInvalidArgument);
   EXPECT_STREQ(low_latency_name(LowLatency::kEnabled), "enabled");
   EXPECT_STREQ(low_latency_name(LowLatency::kUnsupported), "unsupported");
+}
+
+TEST(OpenPort, APtyFallsBackToTheTermiosTransportAndCarriesBytes) {
+  auto pty = open_pty_pair();
+  ASSERT_TRUE(pty) << pty.error().message;
+  auto opened = open_port(pty->slave_path, 0);
+  ASSERT_TRUE(opened) << opened.error().message;
+  EXPECT_EQ(opened->transport->describe(), pty->slave_path);
+  EXPECT_NE(opened->note.find("termios"), std::string::npos) << opened->note;
+  EXPECT_NE(opened->note.find("115200"), std::string::npos) << "baud 0 means the default: " << opened->note;
+  const std::vector<std::uint8_t> ping = {0xFA, 0xFF, 0x30, 0x00, 0xD1};
+  ASSERT_TRUE(opened->transport->write(ping));
+  std::vector<std::uint8_t> got(16);
+  auto n = pty->master->read(got, 1'000'000'000);
+  ASSERT_TRUE(n) << n.error().message;
+  got.resize(*n);
+  EXPECT_EQ(got, ping);
+}
+
+TEST(OpenPort, ErrorsPassThroughWithTheirCodes) {
+  auto missing = open_port("/dev/gaitd-no-such-port", 115200);
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.error().code, Errc::kNotFound);
+  auto syntax = open_port("usb:2639", 0);
+  ASSERT_FALSE(syntax);
+  EXPECT_EQ(syntax.error().code, Errc::kInvalidArgument);
 }
 
 }  // namespace

@@ -186,6 +186,14 @@ TEST_F(SerialTransportUmockdev, WritesAndReadsWithTimeout) {
   EXPECT_EQ(device_receives(big.size()), big);
 }
 
+TEST_F(SerialTransportUmockdev, OpenPortChoosesLibserialportForARealTty) {
+  auto opened = open_port("/dev/ttyUSB0", 921600);
+  ASSERT_TRUE(opened) << opened.error().message;
+  EXPECT_NE(dynamic_cast<SerialTransport*>(opened->transport.get()), nullptr) << opened->note;
+  EXPECT_EQ(opened->note, "/dev/ttyUSB0: serial, 921600 8N1, low latency enabled");
+  EXPECT_EQ(port_speed(), 921600u);
+}
+
 TEST_F(SerialTransportUmockdev, ChangesBaudAndRejectsZero) {
   auto opened = SerialTransport::open("/dev/ttyUSB0", {.baud = 460800, .low_latency = false, .write_timeout_ns = kMs});
   ASSERT_TRUE(opened) << opened.error().message;

@@ -220,6 +220,14 @@ TEST_F(UsbTransportUmockdev, SelectsBySerialAndReportsWhatIsMissing) {
   EXPECT_EQ(syntax.error().code, Errc::kInvalidArgument);
 }
 
+TEST_F(UsbTransportUmockdev, OpenPortChoosesLibusbForAUsbPort) {
+  ASSERT_NO_FATAL_FAILURE(load(UsbmonScript(1, 5)));
+  auto opened = open_port("usb:2639:0017", 115200);
+  ASSERT_TRUE(opened) << opened.error().message;
+  EXPECT_NE(dynamic_cast<UsbTransport*>(opened->transport.get()), nullptr);
+  EXPECT_EQ(opened->note, "usb:2639:0017:03700123: native USB, interface 1");
+}
+
 // A second MTi-G-700 on port 6, and the first one's interface 1 bound by xsens_mt as ttyUSB0.
 constexpr const char* kSecondMtiAndTty = R"(P: /devices/pci0000:00/0000:00:14.0/usb1/1-6
 N: bus/usb/001/007=1201000200000040392617000001010203010902300002010080320904000001FF0000000705810340000A0904010002FF0000000705830200020007050202000200
