@@ -241,11 +241,11 @@ Expected<void> XsensDriver::configure_legacy(Transport& transport) {
   payload.clear();
   put_u16(payload, static_cast<std::uint16_t>(period));
   if (auto r = request(transport, mid::kPeriod, payload, mid::kPeriodAck); !r) return r.error();
-  if (session_.skip_factor() != 0) {
-    payload.clear();
-    put_u16(payload, 0);
-    if (auto r = request(transport, mid::kOutputSkipFactor, payload, mid::kOutputSkipFactorAck); !r) return r.error();
-  }
+  // Always: the rate is 115200/(period·(skip+1)), and a stored skip factor would divide it.
+  payload.clear();
+  put_u16(payload, 0);
+  if (auto r = request(transport, mid::kOutputSkipFactor, payload, mid::kOutputSkipFactorAck); !r) return r.error();
+
   return {};
 }
 
@@ -280,16 +280,17 @@ Expected<void> XsensDriver::start(Transport& transport) {
   if (auto r = go_to_config(transport); !r) return r;
   auto id = request(transport, mid::kReqDid, {}, mid::kDeviceId);
   if (!id) return id.error();
-  // Product code, firmware and hardware version are informative: a device that does not know a
-  // request (Error 0x04) is still usable.
+  // Product code, firmware, hardware version and Configuration are informative (the output is
+  // configured explicitly below): a device that does not know a request (Error 0x04), or whose long
+  // Configuration reply keeps arriving corrupted, is still usable.
   for (auto [req, rep] :
        {std::pair{mid::kReqProductCode, mid::kProductCode}, std::pair{mid::kReqFwRev, mid::kFirmwareRev},
-        std::pair{mid::kReqHardwareVersion, mid::kHardwareVersion}}) {
+        std::pair{mid::kReqHardwareVersion, mid::kHardwareVersion},
+        std::pair{mid::kReqConfiguration, mid::kConfiguration}}) {
     auto r = request(transport, req, {}, rep);
     if (!r && is_link_error(r.error())) return r.error();
     if (!r) logger()->info("{}", r.error().message);
   }
-  if (auto r = request(transport, mid::kReqConfiguration, {}, mid::kConfiguration); !r) return r.error();
 
   const std::uint64_t device_id = session_.device_id().value_or(0);
   bool legacy = config_.output == "legacy" || (config_.output == "auto" && is_legacy_device_id(device_id));

@@ -243,6 +243,7 @@ void XsensEmulator::start_measurement(std::int64_t at_ns) {
   goto_config_blocked_ = options_.ignore_goto_config_until_reset && !was_reset_;
   measure_start_ns_ = at_ns;
   run_index_ = 0;
+  ++run_;
   counter_ = 0;
   apply_rate(output_rate_hz());
   const double since_power = double(sample_time_ns(0) - power_on_ns_) * 1e-9;
@@ -683,6 +684,7 @@ void XsensEmulator::emit_sample(std::int64_t at_ns, std::vector<std::uint8_t>& o
   const core::sim::SimulatedSample s = sim_.next();
   SentSample truth;
   truth.index = total_index_++;
+  truth.run = run_;
   truth.device_ns = at_ns;
   truth.true_pos = s.true_pos;
   const std::uint64_t k = run_index_++;

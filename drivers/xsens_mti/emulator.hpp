@@ -27,6 +27,7 @@ namespace gaitd::drivers::xsens {
 // Ground truth of one data message, exactly as encoded before faults were applied.
 struct SentSample {
   std::uint64_t index = 0;             // samples generated since the device powered up (all runs)
+  std::uint32_t run = 0;               // measurement run of the device (counts every entry into Measurement)
   std::int64_t device_ns = 0;          // emulator time of the sample
   std::uint16_t counter = 0;           // PacketCounter (MTData2) / sample counter (MTData) as sent
   std::uint32_t sample_time_fine = 0;  // MTData2 only
@@ -140,7 +141,8 @@ class XsensEmulator final : public Emulator {
 
   // Measurement run.
   std::int64_t measure_start_ns_ = 0;
-  std::uint64_t run_index_ = 0;    // samples of this run
+  std::uint64_t run_index_ = 0;  // samples of this run
+  std::uint32_t run_ = 0;
   std::uint64_t total_index_ = 0;  // samples since the first power-up
   std::uint16_t counter_ = 0;
   std::uint32_t fine_start_ = 0;

@@ -1,6 +1,7 @@
 #include "drivers/xsens_mti/session.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <limits>
 
@@ -22,6 +23,17 @@ bool same_stream(const core::StreamInfo& a, const core::StreamInfo& b) {
          a.accel.bandwidth_hz == b.accel.bandwidth_hz && a.has_gyro == b.has_gyro && a.has_mag == b.has_mag &&
          a.counter_modulus == b.counter_modulus && a.accel_cal.offset == b.accel_cal.offset &&
          a.accel_cal.sensitivity == b.accel_cal.sensitivity && a.accel_cal.alignment == b.accel_cal.alignment;
+}
+
+// Physical bounds far beyond any MTi's ranges (±20 g, ±2000 °/s, ±8 G): a value outside them, or
+// not finite, is a corrupted exponent that the 8-bit checksum missed, never a measurement.
+constexpr double kMaxAcc = 1000.0;            // m/s²
+constexpr double kMaxGyro = 100.0;            // rad/s
+constexpr double kMaxMag = 100.0;             // a.u. (1 = the local field)
+constexpr double kMaxAbsTemperature = 200.0;  // °C
+
+bool within(const core::Vec3& v, double limit) {
+  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()) && v.cwiseAbs().maxCoeff() <= limit;
 }
 
 bool has_entry(const std::vector<OutputEntry>& entries, std::uint16_t type) {
@@ -597,7 +609,14 @@ void XsensSession::emit_mtdata2(const Mtdata2Data& d, std::int64_t host_ns) {
   core::RawSample s;
   s.stream = 0;
   s.host_ns = host_ns;
-  if (!same_formats(d)) {
+  const double rate = rate_hz();
+  // DeltaV is the integral of specific force over the sample interval, so DeltaV·rate is the mean
+  // acceleration over it (used only when Acceleration itself is not configured, e.g. IMU defaults).
+  s.acc = (d.fields & kFieldAcceleration) ? d.acc : core::Vec3(d.delta_v * rate);
+  const bool physical = within(s.acc, kMaxAcc) && (!(d.fields & kFieldRateOfTurn) || within(d.gyro, kMaxGyro)) &&
+                        (!(d.fields & kFieldMagneticField) || within(d.mag, kMaxMag)) &&
+                        (!(d.fields & kFieldTemperature) || std::abs(d.temperature) <= kMaxAbsTemperature);
+  if (!physical || !same_formats(d)) {
     ++inconsistent_;
     ++session_bad_length_;
     return;
@@ -608,10 +627,6 @@ void XsensSession::emit_mtdata2(const Mtdata2Data& d, std::int64_t host_ns) {
     ++session_bad_length_;
     return;
   }
-  const double rate = rate_hz();
-  // DeltaV is the integral of specific force over the sample interval, so DeltaV·rate is the mean
-  // acceleration over it (used only when Acceleration itself is not configured, e.g. IMU defaults).
-  s.acc = (d.fields & kFieldAcceleration) ? d.acc : core::Vec3(d.delta_v * rate);
   bool layout_changed = streams_.empty();
   if (d.fields & kFieldRateOfTurn) {
     s.gyro = d.gyro;
@@ -675,7 +690,11 @@ void XsensSession::handle_mtdata(const Frame& frame, std::int64_t host_ns) {
   core::RawSample s;
   s.stream = 0;
   s.host_ns = host_ns;
-  if (!advance_timing(false, 0, false, 0, d.fields & kLegacyCounter, d.counter, host_ns, s)) {
+  const bool physical = (!(d.fields & kLegacyAcc) || within(d.acc, kMaxAcc)) &&
+                        (!(d.fields & kLegacyGyr) || within(d.gyr, kMaxGyro)) &&
+                        (!(d.fields & kLegacyMag) || within(d.mag, kMaxMag)) &&
+                        (!(d.fields & kLegacyTemperature) || std::abs(d.temperature) <= kMaxAbsTemperature);
+  if (!physical || !advance_timing(false, 0, false, 0, d.fields & kLegacyCounter, d.counter, host_ns, s)) {
     ++inconsistent_;
     ++session_bad_length_;
     return;

@@ -285,6 +285,30 @@ TEST(XsensSession, ContradictingCountersAndTimesAreRejected) {
   EXPECT_EQ(session.stats().bad_length, 2u);
 }
 
+TEST(XsensSession, NonPhysicalValuesAreRejected) {
+  // A flipped exponent bit that the checksum missed gives NaN or absurd magnitudes: not data.
+  RecordingSink sink;
+  XsensSession session(sink, {});
+  Bytes stream = output_configuration_ack(100);
+  const core::Vec3 values[] = {{0, 0, 9.8}, {0, 0, std::nan("")}, {0, 0, 9.8 * 65536}, {0, 0, 9.8}};
+  for (int i = 0; i < 4; ++i) {
+    Mtdata2Sample s;
+    s.counter = static_cast<std::uint16_t>(i);
+    s.fine = 100u * i;
+    s.acc = values[i];
+    append(stream, mtdata2_frame(s));
+  }
+  Mtdata2Sample hot;
+  hot.counter = 4;
+  hot.fine = 400;
+  hot.gyro = {0, 1e9, 0};
+  append(stream, mtdata2_frame(hot));
+  session.on_bytes_in(stream, 0);
+  ASSERT_EQ(sink.samples.size(), 2u);
+  EXPECT_EQ(sink.samples[1].lost_before, 2u);
+  EXPECT_EQ(session.inconsistent_frames(), 3u);
+}
+
 TEST(XsensSession, DeviceRestartReanchorsAfterThreeMessages) {
   // The device's clock and counter restart (power cycle without WakeUp seen): after three
   // consistent messages the session follows the new run instead of rejecting it forever.
