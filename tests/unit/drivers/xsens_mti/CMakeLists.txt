@@ -10,3 +10,7 @@ gaitd_test(test_xsens_driver
   SOURCES test_driver.cpp test_emulator.cpp
   LIBS gaitd_drivers
   LABELS unit)
+gaitd_test(test_xsens_golden
+  SOURCES test_golden.cpp
+  LIBS gaitd_drivers
+  LABELS unit)
