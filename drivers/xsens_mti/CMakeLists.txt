@@ -11,3 +11,9 @@ target_sources(gaitd_drivers PRIVATE
   factory.cpp)
 # The "xsens" component logger (STYLE.md rule 9), used on handshake paths only.
 target_link_libraries(gaitd_drivers PRIVATE spdlog::spdlog)
+# Fuzz preset: instrument the codec and session for coverage so libFuzzer is guided through them
+# (the fuzz executables alone get -fsanitize=fuzzer; tests/fuzz/fuzz_xsens_codec.cpp).
+if(GAITD_BUILD_FUZZ)
+  set_source_files_properties(xbus.cpp mtdata2.cpp mtdata.cpp messages.cpp session.cpp
+    TARGET_DIRECTORY gaitd_drivers PROPERTIES COMPILE_OPTIONS "-fsanitize=fuzzer-no-link")
+endif()

@@ -85,7 +85,6 @@ class XsensDriver final : public Driver, private FrameObserver {
   Awaited awaited_;
   bool wakeup_seen_ = false;
   bool answer_wakeup_ = false;
-  std::uint64_t frames_at_mark_ = 0;
   std::uint32_t baud_ = 0;
   bool in_config_ = false;
   bool used_reset_ = false;

@@ -120,7 +120,13 @@ void XsensSession::sync_stats() {
 }
 
 double XsensSession::rate_hz() const {
-  if (kind_ == OutputKind::kLegacy) return 115200.0 / (double(period_) * (double(skip_) + 1.0));
+  if (kind_ == OutputKind::kLegacy) {
+    // A zero period is no rate (a corrupt or foreign Configuration): use the default 1152. Skip
+    // factor 0xFFFF means polled output (xbus.md §2), which leaves the period as the best guess.
+    const double period = period_ == 0 ? 1152.0 : double(period_);
+    const double skip = skip_ == 0xFFFF ? 0.0 : double(skip_);
+    return 115200.0 / (period * (skip + 1.0));
+  }
   if (configured_rate_hz_ > 0.0) return configured_rate_hz_;
   if (ticks_per_sample_ != 0) return kTicksPerSecond / ticks_per_sample_;
   return 0.0;
