@@ -198,10 +198,48 @@ void TimestampUnwrapper::configure(int timestamp_bytes, std::uint32_t period_tic
 void TimestampUnwrapper::reset() {
   have_prev_ = false;
   restart_ = false;
+  held_ = false;
 }
 
-TimestampUnwrapper::Result TimestampUnwrapper::next(std::uint32_t raw, std::int64_t host_ns) {
+TimestampUnwrapper::Step TimestampUnwrapper::push(std::uint32_t raw) {
   raw &= static_cast<std::uint32_t>(modulus_ - 1);
+  Step step;
+  if (held_) {
+    if (raw == 0 && zero_policy_ == ZeroPolicy::kInvalid) {
+      step.current = {Kind::kInvalidZero, prev_ticks_, 0};
+      return step;
+    }
+    // Packets arrive in time order: if this one lies between the last accepted packet and the held
+    // one, the held timestamp cannot be true.
+    const std::uint64_t dp = forward(raw);
+    held_ = false;
+    if (dp != 0 && dp < held_d_) {
+      step.held = Step::Held::kDrop;
+      // This packet continues the old timeline, which is what proved the held one wrong: no need to
+      // hold it for its own step of two periods.
+      const bool verify = verify_;
+      verify_ = false;
+      step.current = classify(raw);
+      verify_ = verify;
+      return step;
+    } else {
+      step.held = Step::Held::kRelease;
+      step.held_result = accept(held_raw_, held_d_);
+    }
+  }
+  step.current = classify(raw);
+  return step;
+}
+
+TimestampUnwrapper::Result TimestampUnwrapper::accept(std::uint32_t raw, std::uint64_t d) {
+  prev_ticks_ += d;
+  prev_raw_ = raw;
+  const std::uint64_t steps = steps_of(d);
+  const std::uint64_t lost = steps > 1 ? steps - 1 : 0;
+  return {Kind::kForward, prev_ticks_, static_cast<std::uint32_t>(std::min<std::uint64_t>(lost, UINT32_MAX))};
+}
+
+TimestampUnwrapper::Result TimestampUnwrapper::classify(std::uint32_t raw) {
   if (!have_prev_) {
     if (raw == 0 && zero_policy_ == ZeroPolicy::kInvalid) return {Kind::kInvalidZero, 0, 0};
     have_prev_ = true;
@@ -209,12 +247,11 @@ TimestampUnwrapper::Result TimestampUnwrapper::next(std::uint32_t raw, std::int6
     prev_raw_ = raw;
     prev_ticks_ = raw;
     first_ = raw;
-    prev_host_ns_ = host_ns;
     return {Kind::kFirst, raw, 0};
   }
   // Classify by the modular forward distance (§2 "Pitfall"): a duplicate or a slightly older
   // record must not be mistaken for a wrap, and an invalid zero record for a 512 s jump.
-  const std::uint64_t d = (static_cast<std::uint64_t>(raw) + modulus_ - prev_raw_) % modulus_;
+  const std::uint64_t d = forward(raw);
   if (raw == 0 && zero_policy_ == ZeroPolicy::kInvalid) return {Kind::kInvalidZero, prev_ticks_, 0};
   if (restart_) {
     // A restarted stream: the counter kept running (RTC) or was reset (Timer B); either way the
@@ -222,25 +259,25 @@ TimestampUnwrapper::Result TimestampUnwrapper::next(std::uint32_t raw, std::int6
     restart_ = false;
     prev_ticks_ += d == 0 ? std::max<std::uint64_t>(period_, 1) : d;
     prev_raw_ = raw;
-    prev_host_ns_ = host_ns;
     return {Kind::kForward, prev_ticks_, 0};
   }
   if (d == 0) return {Kind::kDuplicate, prev_ticks_, 0};
   const std::uint64_t window = std::min<std::uint64_t>(modulus_ / 4, period_ != 0 ? 64ull * period_ : 1024ull);
   if (d > modulus_ - window) return {Kind::kReordered, prev_ticks_, 0};
-  std::uint64_t steps = 1;
-  if (period_ != 0) steps = (d + period_ / 2) / period_;
+  const std::uint64_t steps = steps_of(d);
+  const std::uint64_t grid = steps * period_;
+  const std::uint64_t off = grid > d ? grid - d : d - grid;
   if (raw == 0 && zero_policy_ == ZeroPolicy::kInvalidOffGrid && period_ != 0) {
     // Firmware unknown: a zero is believed only where the sample grid puts one.
-    const std::uint64_t grid = steps * period_;
-    const std::uint64_t off = grid > d ? grid - d : d - grid;
     if (steps == 0 || steps > 8 || off > period_ / 4) return {Kind::kInvalidZero, prev_ticks_, 0};
   }
-  prev_ticks_ += d;
-  prev_raw_ = raw;
-  prev_host_ns_ = host_ns;
-  const std::uint64_t lost = steps > 1 ? steps - 1 : 0;
-  return {Kind::kForward, prev_ticks_, static_cast<std::uint32_t>(std::min<std::uint64_t>(lost, UINT32_MAX))};
+  if (verify_ && period_ != 0 && (steps != 1 || off > period_ / 4)) {
+    held_ = true;
+    held_raw_ = raw;
+    held_d_ = d;
+    return {Kind::kHeld, prev_ticks_ + d, static_cast<std::uint32_t>(std::min<std::uint64_t>(steps, UINT32_MAX))};
+  }
+  return accept(raw, d);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -108,34 +108,56 @@ core::IntrinsicCalibration default_calibration(CalSensor sensor, ImuGeneration i
 
 class TimestampUnwrapper {
  public:
-  enum class Kind : std::uint8_t { kFirst, kForward, kDuplicate, kReordered, kInvalidZero };
+  enum class Kind : std::uint8_t { kFirst, kForward, kDuplicate, kReordered, kInvalidZero, kHeld };
   struct Result {
     Kind kind = Kind::kFirst;
     std::uint64_t ticks = 0;  // unwrapped
     std::uint32_t lost = 0;   // samples missing before this one
   };
+  // With verification on, a packet whose step is not exactly one period is held (kHeld) until the
+  // next packet tells whether it opened a real gap or carried a corrupted timestamp; the next
+  // push() then releases or drops it.
+  struct Step {
+    Result current;
+    enum class Held : std::uint8_t { kNone, kRelease, kDrop } held = Held::kNone;
+    Result held_result;  // kRelease: the held packet's result
+  };
   // zero_policy: how to treat a raw timestamp of exactly 0 (§2 "Pitfall").
   enum class ZeroPolicy : std::uint8_t { kValid, kInvalid, kInvalidOffGrid };
 
   void configure(int timestamp_bytes, std::uint32_t period_ticks, ZeroPolicy zero_policy);
+  // Links without CRC: a single flipped timestamp bit would otherwise fake a gap of up to half the
+  // counter range and shift every later sample.
+  void set_verify(bool on) { verify_ = on; }
   // The stream restarted (START_STREAMING): the next sample is accepted as is, without loss.
   void restart() { restart_ = true; }
   void reset();
-  Result next(std::uint32_t raw, std::int64_t host_ns);
+  Step push(std::uint32_t raw);
+  // Without verification every push decides at once.
+  Result next(std::uint32_t raw) { return push(raw).current; }
 
   std::uint64_t modulus() const { return modulus_; }
   std::uint64_t first_ticks() const { return first_; }
+  bool holding() const { return held_; }
 
  private:
+  Result classify(std::uint32_t raw);
+  Result accept(std::uint32_t raw, std::uint64_t d);
+  std::uint64_t forward(std::uint32_t raw) const { return (raw + modulus_ - prev_raw_) % modulus_; }
+  std::uint64_t steps_of(std::uint64_t d) const { return period_ != 0 ? (d + period_ / 2) / period_ : 1; }
+
   std::uint64_t modulus_ = 1u << 24;
   std::uint32_t period_ = 0;
   ZeroPolicy zero_policy_ = ZeroPolicy::kValid;
+  bool verify_ = false;
   bool have_prev_ = false;
   bool restart_ = false;
   std::uint32_t prev_raw_ = 0;
   std::uint64_t prev_ticks_ = 0;
   std::uint64_t first_ = 0;
-  std::int64_t prev_host_ns_ = 0;
+  bool held_ = false;
+  std::uint32_t held_raw_ = 0;
+  std::uint64_t held_d_ = 0;
 };
 
 // ---------------------------------------------------------------------------------------------

@@ -445,6 +445,7 @@ void Shimmer3Session::apply_ack(const Pending& command) {
     case op::kSetCrc:
       framer_.config().crc_bytes = a[0] <= 2 ? a[0] : 0;
       framer_.config().ack_crc_bytes = -1;
+      refresh_timestamps();
       return;
     case op::kSetInstreamAckPrefix:
       framer_.config().instream_ack_prefix = a[0] != 0;
@@ -550,6 +551,8 @@ void Shimmer3Session::refresh_timestamps() {
   Policy policy = Policy::kInvalidOffGrid;
   if (firmware_) policy = firmware_->emits_invalid_zero_timestamps() ? Policy::kInvalid : Policy::kValid;
   unwrapper_.configure(timestamp_bytes(), sampling_ticks_, policy);
+  // A CRC vouches for the timestamp; without one an odd step waits for the next packet.
+  unwrapper_.set_verify(framer_.config().crc_bytes == 0);
 }
 
 void Shimmer3Session::publish() {
@@ -605,6 +608,14 @@ void Shimmer3Session::publish() {
   }
 }
 
+void Shimmer3Session::emit(core::RawSample& sample, double t, std::uint32_t lost) {
+  sample.t = t;
+  sample.lost_before = lost;
+  sink_.on_sample(sample);
+  ++stats_.samples;
+  stats_.lost_samples += lost;
+}
+
 void Shimmer3Session::on_data(std::span<const std::uint8_t> packet) {
   if (!layout_) return;
   if (dirty_) publish();
@@ -612,7 +623,21 @@ void Shimmer3Session::on_data(std::span<const std::uint8_t> packet) {
   const std::uint8_t* p = packet.data();
   std::uint32_t raw = p[1] | (p[2] << 8);
   if (layout.timestamp_bytes == 3) raw |= static_cast<std::uint32_t>(p[3]) << 16;
-  const TimestampUnwrapper::Result r = unwrapper_.next(raw, host_ns_);
+  const TimestampUnwrapper::Step step = unwrapper_.push(raw);
+  const auto seconds = [this](std::uint64_t ticks) {
+    return static_cast<double>(ticks - unwrapper_.first_ticks()) / kTicksPerSecond;
+  };
+  if (step.held == TimestampUnwrapper::Step::Held::kRelease) {
+    for (std::size_t i = 0; i < held_count_; ++i)
+      emit(held_[i], seconds(step.held_result.ticks), step.held_result.lost);
+    held_count_ = 0;
+  } else if (step.held == TimestampUnwrapper::Step::Held::kDrop) {
+    // Its slot is counted as lost by the packet that proved it wrong.
+    ++ts_stats_.corrupt;
+    ++stats_.bad_length;
+    held_count_ = 0;
+  }
+  const TimestampUnwrapper::Result& r = step.current;
   switch (r.kind) {
     case TimestampUnwrapper::Kind::kDuplicate:
       ++ts_stats_.duplicates;
@@ -631,8 +656,6 @@ void Shimmer3Session::on_data(std::span<const std::uint8_t> packet) {
   }
   core::RawSample sample;
   sample.host_ns = host_ns_;
-  sample.t = static_cast<double>(r.ticks - unwrapper_.first_ticks()) / kTicksPerSecond;
-  sample.lost_before = r.lost;
   sample.flags = core::kAccInCounts;
   const auto read3 = [p](const Triple& t) {
     return core::Vec3(read_channel(p + t.axis[0].offset, t.axis[0].type),
@@ -647,19 +670,16 @@ void Shimmer3Session::on_data(std::span<const std::uint8_t> packet) {
     sample.gyro = read3(layout.gyro);
     sample.flags |= core::kGyroValid | core::kGyroInCounts;
   }
-  if (layout.ln_accel.present && stream_index_[kLn] >= 0) {
-    sample.stream = static_cast<core::StreamId>(stream_index_[kLn]);
-    sample.acc = read3(layout.ln_accel);
-    sink_.on_sample(sample);
-    ++stats_.samples;
-    stats_.lost_samples += r.lost;
-  }
-  if (layout.wr_accel.present && stream_index_[kWr] >= 0) {
-    sample.stream = static_cast<core::StreamId>(stream_index_[kWr]);
-    sample.acc = read3(layout.wr_accel);
-    sink_.on_sample(sample);
-    ++stats_.samples;
-    stats_.lost_samples += r.lost;
+  const bool hold = r.kind == TimestampUnwrapper::Kind::kHeld;
+  for (std::size_t slot = 0; slot < 2; ++slot) {
+    const Triple& accel = slot == kLn ? layout.ln_accel : layout.wr_accel;
+    if (!accel.present || stream_index_[slot] < 0) continue;
+    sample.stream = static_cast<core::StreamId>(stream_index_[slot]);
+    sample.acc = read3(accel);
+    if (hold)
+      held_[held_count_++] = sample;
+    else
+      emit(sample, seconds(r.ticks), r.lost);
   }
 }
 

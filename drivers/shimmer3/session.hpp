@@ -19,6 +19,7 @@ struct TimestampStats {
   std::uint64_t duplicates = 0;
   std::uint64_t reordered = 0;
   std::uint64_t invalid_zero = 0;
+  std::uint64_t corrupt = 0;  // without CRC: a timestamp the next packet proved wrong
 };
 
 // How a command the host sent ended (for the driver's bounded waits).
@@ -150,6 +151,9 @@ class Shimmer3Session final : public Session, private FrameHandler {
 
   TimestampUnwrapper unwrapper_;
   TimestampStats ts_stats_;
+  std::array<core::RawSample, 2> held_{};  // the samples of a packet the unwrapper holds
+  std::size_t held_count_ = 0;
+  void emit(core::RawSample& sample, double t, std::uint32_t lost);
 };
 
 // "shimmer3-XXXX" from the last two MAC bytes, as Shimmer names its devices (§7 NV_MAC_ADDRESS).

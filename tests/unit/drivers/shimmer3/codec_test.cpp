@@ -280,18 +280,18 @@ TEST(Shimmer3Timestamps, UnwrapsTwoAndThreeByteCounters) {
   using K = TimestampUnwrapper::Kind;
   TimestampUnwrapper u;
   u.configure(2, 64, TimestampUnwrapper::ZeroPolicy::kValid);
-  EXPECT_EQ(u.next(65536 - 64, 0).kind, K::kFirst);
-  auto r = u.next(0, 0);  // a genuine zero on the grid of a valid firmware
+  EXPECT_EQ(u.next(65536 - 64).kind, K::kFirst);
+  auto r = u.next(0);  // a genuine zero on the grid of a valid firmware
   EXPECT_EQ(r.kind, K::kForward);
   EXPECT_EQ(r.ticks - u.first_ticks(), 64u);
-  r = u.next(64 * 4, 0);  // three packets missing
+  r = u.next(64 * 4);  // three packets missing
   EXPECT_EQ(r.lost, 3u);
   EXPECT_EQ(r.ticks - u.first_ticks(), 64u * 5);
 
   TimestampUnwrapper v;
   v.configure(3, 64, TimestampUnwrapper::ZeroPolicy::kValid);
-  v.next((1u << 24) - 32, 0);
-  r = v.next(32, 0);
+  v.next((1u << 24) - 32);
+  r = v.next(32);
   EXPECT_EQ(r.kind, K::kForward);
   EXPECT_EQ(r.ticks - v.first_ticks(), 64u);
   EXPECT_EQ(r.lost, 0u);
@@ -301,11 +301,11 @@ TEST(Shimmer3Timestamps, DuplicatesAndReorderingAreNotWraps) {
   using K = TimestampUnwrapper::Kind;
   TimestampUnwrapper u;
   u.configure(3, 64, TimestampUnwrapper::ZeroPolicy::kValid);
-  u.next(1000, 0);
-  u.next(1064, 0);
-  EXPECT_EQ(u.next(1064, 0).kind, K::kDuplicate);
-  EXPECT_EQ(u.next(1000, 0).kind, K::kReordered);  // not a +512 s wrap
-  auto r = u.next(1128, 0);
+  u.next(1000);
+  u.next(1064);
+  EXPECT_EQ(u.next(1064).kind, K::kDuplicate);
+  EXPECT_EQ(u.next(1000).kind, K::kReordered);  // not a +512 s wrap
+  auto r = u.next(1128);
   EXPECT_EQ(r.kind, K::kForward);
   EXPECT_EQ(r.lost, 0u);
   EXPECT_EQ(r.ticks - u.first_ticks(), 128u);
@@ -315,10 +315,10 @@ TEST(Shimmer3Timestamps, InvalidZeroRecordsOfLogAndStream1) {
   using K = TimestampUnwrapper::Kind;
   TimestampUnwrapper u;
   u.configure(3, 64, TimestampUnwrapper::ZeroPolicy::kInvalid);
-  EXPECT_EQ(u.next(0, 0).kind, K::kInvalidZero);  // even as the first record
-  u.next(5000, 0);
-  EXPECT_EQ(u.next(0, 0).kind, K::kInvalidZero);
-  auto r = u.next(5064, 0);
+  EXPECT_EQ(u.next(0).kind, K::kInvalidZero);  // even as the first record
+  u.next(5000);
+  EXPECT_EQ(u.next(0).kind, K::kInvalidZero);
+  auto r = u.next(5064);
   EXPECT_EQ(r.kind, K::kForward);
   EXPECT_EQ(r.lost, 0u);
   EXPECT_EQ(r.ticks - u.first_ticks(), 64u);
@@ -326,22 +326,63 @@ TEST(Shimmer3Timestamps, InvalidZeroRecordsOfLogAndStream1) {
   // Unknown firmware: a zero that sits on the sample grid is believed, one that does not is dropped.
   TimestampUnwrapper w;
   w.configure(2, 64, TimestampUnwrapper::ZeroPolicy::kInvalidOffGrid);
-  w.next(65536 - 64, 0);
-  EXPECT_EQ(w.next(0, 0).kind, K::kForward);
+  w.next(65536 - 64);
+  EXPECT_EQ(w.next(0).kind, K::kForward);
   TimestampUnwrapper x;
   x.configure(3, 64, TimestampUnwrapper::ZeroPolicy::kInvalidOffGrid);
-  x.next(123456, 0);
-  EXPECT_EQ(x.next(0, 0).kind, K::kInvalidZero);
-  EXPECT_EQ(x.next(123520, 0).lost, 0u);
+  x.next(123456);
+  EXPECT_EQ(x.next(0).kind, K::kInvalidZero);
+  EXPECT_EQ(x.next(123520).lost, 0u);
+}
+
+TEST(Shimmer3Timestamps, VerificationDropsCorruptTimestampsAndKeepsRealGaps) {
+  using K = TimestampUnwrapper::Kind;
+  using H = TimestampUnwrapper::Step::Held;
+  TimestampUnwrapper u;
+  u.configure(2, 64, TimestampUnwrapper::ZeroPolicy::kValid);
+  u.set_verify(true);
+  u.next(1000);
+  EXPECT_EQ(u.push(1064).current.kind, K::kForward);
+  // One flipped timestamp bit (0x4000): held, then proved wrong by the next packet.
+  EXPECT_EQ(u.push(1128 + 0x4000).current.kind, K::kHeld);
+  auto step = u.push(1192);
+  EXPECT_EQ(step.held, H::kDrop);
+  EXPECT_EQ(step.current.kind, K::kForward);
+  EXPECT_EQ(step.current.lost, 1u);  // the corrupt packet's slot
+  EXPECT_EQ(step.current.ticks - u.first_ticks(), 192u);
+  // A real gap of 12 packets: held, then confirmed by the next packet.
+  EXPECT_EQ(u.push(1192 + 13 * 64).current.kind, K::kHeld);
+  step = u.push(1192 + 14 * 64);
+  EXPECT_EQ(step.held, H::kRelease);
+  EXPECT_EQ(step.held_result.lost, 12u);
+  EXPECT_EQ(step.held_result.ticks - u.first_ticks(), 192u + 13 * 64);
+  EXPECT_EQ(step.current.kind, K::kForward);
+  EXPECT_EQ(step.current.lost, 0u);
+  // Within a quarter period of the grid is jitter; further off is held, and with nothing to
+  // contradict it, released.
+  EXPECT_EQ(u.push(1192 + 15 * 64 + 8).current.kind, K::kForward);
+  EXPECT_EQ(u.push(1192 + 16 * 64 + 40).current.kind, K::kHeld);
+  EXPECT_EQ(u.push(1192 + 17 * 64).held, H::kRelease);
+}
+
+TEST(Shimmer3Timestamps, VerifiedStreamHasNoLatencyOnAPerfectGrid) {
+  TimestampUnwrapper u;
+  u.configure(3, 64, TimestampUnwrapper::ZeroPolicy::kValid);
+  u.set_verify(true);
+  for (std::uint32_t k = 0; k < 100; ++k) {
+    const auto step = u.push(500 + 64 * k);
+    EXPECT_NE(step.current.kind, TimestampUnwrapper::Kind::kHeld);
+    EXPECT_EQ(step.held, TimestampUnwrapper::Step::Held::kNone);
+  }
 }
 
 TEST(Shimmer3Timestamps, RestartOpensANewRunWithoutLoss) {
   TimestampUnwrapper u;
   u.configure(2, 64, TimestampUnwrapper::ZeroPolicy::kValid);
-  u.next(100, 0);
-  u.next(164, 0);
+  u.next(100);
+  u.next(164);
   u.restart();
-  auto r = u.next(50, 0);  // Timer B restarted: would look like a reordering otherwise
+  auto r = u.next(50);  // Timer B restarted: would look like a reordering otherwise
   EXPECT_EQ(r.kind, TimestampUnwrapper::Kind::kForward);
   EXPECT_EQ(r.lost, 0u);
   EXPECT_GT(r.ticks, 164u);

@@ -365,6 +365,30 @@ TEST(Shimmer3Session, CrcRejectsCorruptedPackets) {
   }
 }
 
+TEST(Shimmer3Session, WithoutCrcACorruptTimestampCostsOnePacketNotTwoSeconds) {
+  RecordingSink sink;
+  SessionOptions options;
+  options.shimmer_inquiry = make_inquiry(64, false, false, 2);
+  options.shimmer_timestamp_bytes = 2;
+  Shimmer3Session session(sink, options);
+  std::vector<std::uint8_t> bytes;
+  for (int k = 0; k < 6; ++k) {
+    std::uint32_t ts = 0x0A0Bu + 64u * static_cast<unsigned>(k);
+    if (k == 2) ts ^= 0x8000;  // bit 15 flipped on the link, payload intact
+    const auto p = make_packet(values(ts, k), 2, false, false);
+    bytes.insert(bytes.end(), p.begin(), p.end());
+  }
+  bytes.push_back(0x00);
+  session.on_bytes_in(bytes, 0);
+  const auto ln = sink.of(static_cast<std::size_t>(sink.index_of("/accel_ln")));
+  ASSERT_EQ(ln.size(), 5u);
+  EXPECT_DOUBLE_EQ(ln[2].t, 3 * 64 / 32768.0);
+  EXPECT_EQ(ln[2].lost_before, 1u);
+  EXPECT_DOUBLE_EQ(ln[4].t, 5 * 64 / 32768.0);
+  EXPECT_EQ(session.timestamp_stats().corrupt, 1u);
+  EXPECT_EQ(session.stats().lost_samples, 2u);
+}
+
 TEST(Shimmer3Session, InstreamResponsesBetweenPackets) {
   Handshake h;
   h.host(hex("01"));
