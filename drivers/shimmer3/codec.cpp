@@ -210,18 +210,15 @@ TimestampUnwrapper::Step TimestampUnwrapper::push(std::uint32_t raw) {
       return step;
     }
     // Packets arrive in time order: if this one lies between the last accepted packet and the held
-    // one, the held timestamp cannot be true.
+    // one (or in the same sample slot), the held timestamp cannot be true.
     const std::uint64_t dp = forward(raw);
     held_ = false;
-    if (dp != 0 && dp < held_d_) {
+    const std::uint64_t window = std::min<std::uint64_t>(modulus_ / 4, period_ != 0 ? 64ull * period_ : 1024ull);
+    // Not at least one sample slot after the held one: the held timestamp is the damaged one.
+    if (dp != 0 && dp <= modulus_ - window && steps_of(dp) <= steps_of(held_d_)) {
+      // Its slot is covered by this packet's loss count. This packet is classified like any other:
+      // it may be damaged as well.
       step.held = Step::Held::kDrop;
-      // This packet continues the old timeline, which is what proved the held one wrong: no need to
-      // hold it for its own step of two periods.
-      const bool verify = verify_;
-      verify_ = false;
-      step.current = classify(raw);
-      verify_ = verify;
-      return step;
     } else {
       step.held = Step::Held::kRelease;
       step.held_result = accept(held_raw_, held_d_);
@@ -232,9 +229,18 @@ TimestampUnwrapper::Step TimestampUnwrapper::push(std::uint32_t raw) {
 }
 
 TimestampUnwrapper::Result TimestampUnwrapper::accept(std::uint32_t raw, std::uint64_t d) {
+  const std::uint64_t steps = steps_of(d);
+  if (verify_ && period_ != 0) {
+    const std::uint64_t grid = steps * period_;
+    if ((grid > d ? grid - d : d - grid) > period_ / 4) {
+      // Released for lack of contradiction but off the grid: a damaged low timestamp bit. Put it
+      // on its sample slot so that the next packets are not measured from a wrong reference.
+      d = grid;
+      raw = static_cast<std::uint32_t>((prev_raw_ + grid) % modulus_);
+    }
+  }
   prev_ticks_ += d;
   prev_raw_ = raw;
-  const std::uint64_t steps = steps_of(d);
   const std::uint64_t lost = steps > 1 ? steps - 1 : 0;
   return {Kind::kForward, prev_ticks_, static_cast<std::uint32_t>(std::min<std::uint64_t>(lost, UINT32_MAX))};
 }
@@ -265,6 +271,9 @@ TimestampUnwrapper::Result TimestampUnwrapper::classify(std::uint32_t raw) {
   const std::uint64_t window = std::min<std::uint64_t>(modulus_ / 4, period_ != 0 ? 64ull * period_ : 1024ull);
   if (d > modulus_ - window) return {Kind::kReordered, prev_ticks_, 0};
   const std::uint64_t steps = steps_of(d);
+  // Less than half a period after the last sample: the firmware cannot have taken it; a repeat or
+  // a damaged timestamp in the same sample slot.
+  if (steps == 0) return {Kind::kDuplicate, prev_ticks_, 0};
   const std::uint64_t grid = steps * period_;
   const std::uint64_t off = grid > d ? grid - d : d - grid;
   if (raw == 0 && zero_policy_ == ZeroPolicy::kInvalidOffGrid && period_ != 0) {
@@ -323,6 +332,69 @@ void Framer::reject(std::size_t count) {
   stats_.rejected_bytes += count;
 }
 
+void Framer::reset() {
+  length_ = 0;
+  resyncing_ = false;
+  at_stream_start_ = true;
+  have_last_ts_ = false;
+}
+
+Framer::Outcome Framer::check_alignment(const std::uint8_t* p, std::size_t avail) {
+  const std::size_t size = config_.packet_size;
+  const int ts_bytes = config_.timestamp_bytes;
+  const std::uint64_t modulus = ts_bytes == 2 ? (1u << 16) : (1u << 24);
+  const std::uint64_t period = config_.period_ticks;
+  const auto read_ts = [ts_bytes](const std::uint8_t* q) {
+    std::uint32_t ts = q[0] | (q[1] << 8);
+    if (ts_bytes == 3) ts |= static_cast<std::uint32_t>(q[2]) << 16;
+    return ts;
+  };
+  const auto forward = [modulus](std::uint32_t to, std::uint32_t from) {
+    return (static_cast<std::uint64_t>(to) + modulus - from) % modulus;
+  };
+  // The firmware's timestamps sit on the sample grid to within the ISR latency (a tick or two).
+  constexpr std::uint64_t kTolerance = 2;
+  const auto one_period = [&](std::uint64_t d) { return d + kTolerance >= period && d <= period + kTolerance; };
+  const std::uint32_t ts = read_ts(p + 1);
+  if (have_last_ts_ && one_period(forward(ts, last_ts_))) {
+    last_ts_ = ts;
+    return Outcome::kAccepted;
+  }
+  // An odd step: a gap, a restart, a damaged timestamp, or a misaligned candidate. Look at the
+  // next packet.
+  // Skip one ack or in-stream response between the two packets (§1.2).
+  std::size_t at = size;
+  if (avail < at + 1) return Outcome::kNeedMore;
+  if (p[at] == kAck) {
+    if (avail < at + 2) return Outcome::kNeedMore;
+    at += 1;
+  }
+  if (p[at] == kInstreamResponse) {
+    if (avail < at + 2) return Outcome::kNeedMore;
+    const std::optional<std::size_t> length = instream_payload_length(p[at + 1], {p + at + 2, avail - at - 2});
+    if (!length) return Outcome::kNeedMore;
+    if (*length == kUnknownLength) return Outcome::kReject;
+    at += 2 + *length;
+  }
+  if (avail < at + 1 + static_cast<std::size_t>(ts_bytes)) return Outcome::kNeedMore;
+  if (p[at] != kDataPacket) return Outcome::kReject;
+  const std::uint32_t next = read_ts(p + at + 1);
+  if (one_period(forward(next, ts))) {
+    last_ts_ = ts;  // a new run starts here (after a gap, or the first packet)
+    have_last_ts_ = true;
+    return Outcome::kAccepted;
+  }
+  if (have_last_ts_) {
+    // The next packet is back on the old grid within the reorder window: this one is aligned but
+    // its timestamp is odd (duplicate, invalid zero, flipped bit); the session decides what it is.
+    const std::uint64_t d = forward(next, last_ts_);
+    const std::uint64_t off = d % period;
+    if (d > 0 && d <= 64 * period + kTolerance && (off <= kTolerance || period - off <= kTolerance))
+      return Outcome::kAccepted;
+  }
+  return Outcome::kReject;
+}
+
 std::size_t Framer::process(const std::uint8_t* data, std::size_t length, FrameHandler& handler) {
   std::size_t pos = 0;
   while (pos < length) {
@@ -379,6 +451,10 @@ Framer::Outcome Framer::try_data(const std::uint8_t* p, std::size_t avail, Frame
   if (crc != 0 && !crc_matches({p, size}, {p + size, crc})) {
     ++stats_.bad_checksum;
     return Outcome::kReject;
+  }
+  if (crc == 0 && config_.verify_alignment && config_.period_ticks != 0) {
+    const Outcome aligned = check_alignment(p, avail);
+    if (aligned != Outcome::kAccepted) return aligned;
   }
   ++stats_.data_frames;
   handler.on_data({p, size});

@@ -189,6 +189,13 @@ struct FramerConfig {
   // The firmware switches CRC mode while processing SET_CRC, so that command's own ack already
   // carries the new CRC (LS11/LSC ProcessCommand → SendResponse): ≥ 0 while such an ack is due.
   int ack_crc_bytes = -1;
+  // Without CRC (§6 "0x00 / 0xFF ambiguity"): the next-byte check alone can lock onto a payload
+  // field that is always 00/FF (a WR axis near zero), misaligned for good. A packet whose timestamp
+  // is not one period after the last one is then only believed if the packet after it is aligned
+  // too: its timestamp one period later, or back on the old grid.
+  bool verify_alignment = false;
+  int timestamp_bytes = 3;
+  std::uint32_t period_ticks = 0;
 };
 
 class Framer {
@@ -200,6 +207,10 @@ class Framer {
   FramerConfig& config() { return config_; }
   const FramerConfig& config() const { return config_; }
   std::size_t buffered() const { return length_; }
+  // A new link (reconnect): drop partial input and the timestamp reference.
+  void reset();
+  // The stream restarted: the next packet opens a new timeline.
+  void forget_timeline() { have_last_ts_ = false; }
 
  private:
   enum class Outcome : std::uint8_t { kAccepted, kReject, kNeedMore };
@@ -211,6 +222,7 @@ class Framer {
   Outcome try_instream(const std::uint8_t* p, std::size_t avail, bool acked, FrameHandler& handler, std::size_t& used);
   Outcome try_plain(const std::uint8_t* p, std::size_t avail, bool nack, bool validate_next, FrameHandler& handler,
                     std::size_t& used);
+  Outcome check_alignment(const std::uint8_t* p, std::size_t avail);
   bool valid_next(std::uint8_t byte, const FrameHandler& handler) const;
   bool frame_start(std::uint8_t byte, const FrameHandler& handler) const;
   void reject(std::size_t count);
@@ -221,6 +233,8 @@ class Framer {
   std::size_t length_ = 0;
   bool resyncing_ = false;
   bool at_stream_start_ = true;
+  bool have_last_ts_ = false;
+  std::uint32_t last_ts_ = 0;  // timestamp of the last packet believed on its grid
 };
 
 }  // namespace gaitd::drivers::shimmer3

@@ -128,6 +128,7 @@ Expected<void> Shimmer3Driver::require(Transport& transport, const std::vector<s
 Expected<void> Shimmer3Driver::start(Transport& transport) {
   port_ = transport.describe();
   session_.set_source(port_);
+  session_.new_link();
   Expected<DriverPlan> planned = plan_from_config(config_);
   if (!planned) return make_error(planned.error().code, where() + ": " + planned.error().message);
   const DriverPlan plan = *planned;

@@ -214,6 +214,16 @@ bool Shimmer3Emulator::connected(std::int64_t now_ns) const {
 
 void Shimmer3Emulator::follow_link(std::int64_t now_ns) {
   const bool down = !connected(now_ns);
+  const FaultConfig& f = config_.faults;
+  if (!disconnect_seen_ && f.disconnect_at_s >= 0.0 && device_s(now_ns) >= f.disconnect_at_s) {
+    // The host may not call while the device is away (EmulatorHost only polls connected()), so
+    // the first call after the disconnect time does what the disconnect did.
+    disconnect_seen_ = true;
+    link_down_ = true;
+    stop_sensing();
+    queue_.clear();
+    if (down) return;
+  }
   if (down && !link_down_) {
     // BT disconnect stops sensing (BTS Port1_ISR, §6); what was queued is lost with the link.
     link_down_ = true;

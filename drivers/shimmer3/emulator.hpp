@@ -126,7 +126,8 @@ class Shimmer3Emulator final : public Emulator {
 
   // Link state.
   bool link_down_ = false;
-  bool first_pending_ = true;  // the next complete command is the first after connect
+  bool disconnect_seen_ = false;  // the disconnect fault took effect (even if no call fell inside it)
+  bool first_pending_ = true;     // the next complete command is the first after connect
   std::vector<std::uint8_t> command_;
   std::size_t command_need_ = 0;
   int command_length_index_ = -1;

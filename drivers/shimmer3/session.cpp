@@ -105,6 +105,20 @@ void Shimmer3Session::message(const std::string& text) {
   sink_.on_device_message(text);
 }
 
+void Shimmer3Session::new_link() {
+  stats_.rejected_bytes += framer_.buffered();
+  framer_.reset();
+  framer_.config().crc_bytes = 0;
+  framer_.config().ack_crc_bytes = -1;
+  framer_.config().instream_ack_prefix = true;
+  drop_pending_front(pending_count_, CommandStatus::kUnanswered);
+  building_ = false;
+  streaming_ = false;
+  held_count_ = 0;
+  unwrapper_.restart();
+  refresh_timestamps();
+}
+
 int Shimmer3Session::timestamp_bytes() const {
   if (forced_timestamp_bytes_) return *forced_timestamp_bytes_;
   if (firmware_) return firmware_->timestamp_bytes();
@@ -383,7 +397,10 @@ void Shimmer3Session::apply_ack(const Pending& command) {
       if (ticks != 0) sampling_ticks_ = ticks;
       refresh_timestamps();
       // BtStream / LogAndStream restart sensing on a config change while streaming (§6).
-      if (streaming_) unwrapper_.restart();
+      if (streaming_) {
+        unwrapper_.restart();
+        framer_.forget_timeline();
+      }
       mark_dirty();
       return;
     }
@@ -397,7 +414,10 @@ void Shimmer3Session::apply_ack(const Pending& command) {
         gyro_range_code_.reset();
         mag_gain_code_.reset();
       }
-      if (streaming_) unwrapper_.restart();
+      if (streaming_) {
+        unwrapper_.restart();
+        framer_.forget_timeline();
+      }
       mark_dirty();
       return;
     case op::kSetWrAccelRange:
@@ -438,6 +458,7 @@ void Shimmer3Session::apply_ack(const Pending& command) {
     case op::kStartStreaming:
       streaming_ = true;
       unwrapper_.restart();
+      framer_.forget_timeline();
       return;
     case op::kStopStreaming:
       streaming_ = false;
@@ -553,6 +574,10 @@ void Shimmer3Session::refresh_timestamps() {
   unwrapper_.configure(timestamp_bytes(), sampling_ticks_, policy);
   // A CRC vouches for the timestamp; without one an odd step waits for the next packet.
   unwrapper_.set_verify(framer_.config().crc_bytes == 0);
+  FramerConfig& f = framer_.config();
+  f.verify_alignment = true;
+  f.timestamp_bytes = timestamp_bytes();
+  f.period_ticks = sampling_ticks_;
 }
 
 void Shimmer3Session::publish() {

@@ -40,6 +40,10 @@ class Shimmer3Session final : public Session, private FrameHandler {
   // The port or file the bytes come from: the device id falls back to it when the device does not
   // report its MAC. Takes effect only before an id was derived from a MAC.
   void set_source(const std::string& source);
+  // The driver opened a new connection (reconnect): the device forgot its link settings (CRC, the
+  // in-stream ack prefix, a half-sent command) and stopped sensing; partial input is dropped.
+  // What was learned about the device stays.
+  void new_link();
 
   // For the driver: every complete command passed to on_bytes_out gets a sequence number (1, 2, …).
   std::uint64_t last_command_seq() const { return sent_seq_; }
@@ -59,6 +63,8 @@ class Shimmer3Session final : public Session, private FrameHandler {
   std::optional<std::uint8_t> wr_range_code() const { return wr_range_code_; }
   bool mac_known() const { return mac_known_; }
   const TimestampStats& timestamp_stats() const { return ts_stats_; }
+  // The raw timestamp of the first sample (t = 0), modulo the counter width.
+  std::uint64_t first_timestamp() const { return unwrapper_.first_ticks() % unwrapper_.modulus(); }
   std::uint64_t unanswered_commands() const { return unanswered_; }
   std::uint8_t last_status_byte() const { return status_byte_; }
 

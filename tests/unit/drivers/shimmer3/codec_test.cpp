@@ -347,22 +347,63 @@ TEST(Shimmer3Timestamps, VerificationDropsCorruptTimestampsAndKeepsRealGaps) {
   EXPECT_EQ(u.push(1128 + 0x4000).current.kind, K::kHeld);
   auto step = u.push(1192);
   EXPECT_EQ(step.held, H::kDrop);
+  EXPECT_EQ(step.current.kind, K::kHeld);  // two periods on: itself waits for confirmation
+  step = u.push(1256);
+  EXPECT_EQ(step.held, H::kRelease);
+  EXPECT_EQ(step.held_result.lost, 1u);  // the corrupt packet's slot
+  EXPECT_EQ(step.held_result.ticks - u.first_ticks(), 192u);
   EXPECT_EQ(step.current.kind, K::kForward);
-  EXPECT_EQ(step.current.lost, 1u);  // the corrupt packet's slot
-  EXPECT_EQ(step.current.ticks - u.first_ticks(), 192u);
+  // Two damaged timestamps in a row, the second less far ahead: both are dropped, nothing jumps.
+  // (Both far ahead in increasing order cannot be told from two gaps here; the framer's alignment
+  // check refuses the first of them, see Shimmer3Session.TwoDamagedTimestampsInARow.)
+  EXPECT_EQ(u.push(1320 + 0x4000).current.kind, K::kHeld);
+  step = u.push(1384 + 0x2000);
+  EXPECT_EQ(step.held, H::kDrop);
+  EXPECT_EQ(step.current.kind, K::kHeld);
+  step = u.push(1448);
+  EXPECT_EQ(step.held, H::kDrop);
+  EXPECT_EQ(step.current.kind, K::kHeld);
+  step = u.push(1512);
+  EXPECT_EQ(step.held, H::kRelease);
+  EXPECT_EQ(step.held_result.lost, 2u);
+  EXPECT_EQ(step.held_result.ticks - u.first_ticks(), 448u);
+  EXPECT_EQ(step.current.ticks - u.first_ticks(), 512u);
   // A real gap of 12 packets: held, then confirmed by the next packet.
-  EXPECT_EQ(u.push(1192 + 13 * 64).current.kind, K::kHeld);
-  step = u.push(1192 + 14 * 64);
+  EXPECT_EQ(u.push(1512 + 13 * 64).current.kind, K::kHeld);
+  step = u.push(1512 + 14 * 64);
   EXPECT_EQ(step.held, H::kRelease);
   EXPECT_EQ(step.held_result.lost, 12u);
-  EXPECT_EQ(step.held_result.ticks - u.first_ticks(), 192u + 13 * 64);
+  EXPECT_EQ(step.held_result.ticks - u.first_ticks(), 512u + 13 * 64);
   EXPECT_EQ(step.current.kind, K::kForward);
   EXPECT_EQ(step.current.lost, 0u);
-  // Within a quarter period of the grid is jitter; further off is held, and with nothing to
-  // contradict it, released.
-  EXPECT_EQ(u.push(1192 + 15 * 64 + 8).current.kind, K::kForward);
-  EXPECT_EQ(u.push(1192 + 16 * 64 + 40).current.kind, K::kHeld);
-  EXPECT_EQ(u.push(1192 + 17 * 64).held, H::kRelease);
+  // Within a quarter period of the grid is jitter; further off is held. Half a period off, the next
+  // packet falls into the same sample slot: the held one was damaged.
+  EXPECT_EQ(u.push(1512 + 15 * 64 + 8).current.kind, K::kForward);
+  EXPECT_EQ(u.push(1512 + 16 * 64 + 40).current.kind, K::kHeld);
+  step = u.push(1512 + 17 * 64);
+  EXPECT_EQ(step.held, H::kDrop);
+  EXPECT_EQ(step.current.kind, K::kHeld);
+  step = u.push(1512 + 18 * 64);
+  EXPECT_EQ(step.held, H::kRelease);
+  EXPECT_EQ(step.held_result.lost, 1u);
+}
+
+TEST(Shimmer3Timestamps, ReleasedOffGridTimestampIsPutOnItsSlot) {
+  using H = TimestampUnwrapper::Step::Held;
+  TimestampUnwrapper u;
+  u.configure(2, 64, TimestampUnwrapper::ZeroPolicy::kValid);
+  u.set_verify(true);
+  u.next(6400);
+  // Bit 5 cleared: half a period early. Nothing contradicts it, so it is kept, on its slot, and the
+  // next packet is not charged a loss.
+  EXPECT_EQ(u.push(6400 + 32).current.kind, TimestampUnwrapper::Kind::kHeld);
+  auto step = u.push(6400 + 128);
+  EXPECT_EQ(step.held, H::kRelease);
+  EXPECT_EQ(step.held_result.ticks - u.first_ticks(), 64u);
+  EXPECT_EQ(step.held_result.lost, 0u);
+  EXPECT_EQ(step.current.kind, TimestampUnwrapper::Kind::kForward);
+  EXPECT_EQ(step.current.lost, 0u);
+  EXPECT_EQ(step.current.ticks - u.first_ticks(), 128u);
 }
 
 TEST(Shimmer3Timestamps, VerifiedStreamHasNoLatencyOnAPerfectGrid) {

@@ -119,8 +119,10 @@ TEST(Shimmer3Session, RawStream2ByteAhtrWithGyro) {
 
 TEST(Shimmer3Session, MagByteOrderDependsOnTheImuGeneration) {
   // The same bytes decode differently: DLHC mag is big-endian X,Z,Y; AHTR little-endian X,Y,Z (§4, §9).
-  const auto packet = concat(
-      {hex("00 00 01 00"), hex("00 08 00 08 00 08"), hex("10 00 20 00 30 00"), hex("01 02 03 04 05 06"), hex("00")});
+  // Two packets: without CRC the first is confirmed by the timestamp of the second.
+  const auto packet = concat({hex("00 00 01 00"), hex("00 08 00 08 00 08"), hex("10 00 20 00 30 00"),
+                              hex("01 02 03 04 05 06"), hex("00 40 01 00"), hex("00 08 00 08 00 08"),
+                              hex("10 00 20 00 30 00"), hex("01 02 03 04 05 06"), hex("00")});
   const std::vector<std::uint8_t> ids_dlhc = hex("00 01 02 04 05 06 07 09 08");
   const std::vector<std::uint8_t> ids_ah = hex("00 01 02 04 05 06 07 08 09");
   for (const bool ah : {false, true}) {
@@ -130,7 +132,7 @@ TEST(Shimmer3Session, MagByteOrderDependsOnTheImuGeneration) {
     options.shimmer_imu = ah ? "lsm303ahtr" : "lsm303dlhc";
     Shimmer3Session session(sink, options);
     session.on_bytes_in(packet, 0);
-    ASSERT_EQ(sink.samples.size(), 2u);
+    ASSERT_EQ(sink.samples.size(), 4u);
     if (ah)
       EXPECT_EQ(sink.samples[0].mag, core::Vec3(0x0201, 0x0403, 0x0605));
     else
@@ -389,6 +391,33 @@ TEST(Shimmer3Session, WithoutCrcACorruptTimestampCostsOnePacketNotTwoSeconds) {
   EXPECT_EQ(session.stats().lost_samples, 2u);
 }
 
+TEST(Shimmer3Session, TwoDamagedTimestampsInARow) {
+  RecordingSink sink;
+  SessionOptions options;
+  options.shimmer_inquiry = make_inquiry(64, false, false, 2);
+  options.shimmer_timestamp_bytes = 2;
+  Shimmer3Session session(sink, options);
+  std::vector<std::uint8_t> bytes;
+  for (int k = 0; k < 8; ++k) {
+    std::uint32_t ts = 0x0A0Bu + 64u * static_cast<unsigned>(k);
+    if (k == 3) ts ^= 0x2000;
+    if (k == 4) ts ^= 0x4000;
+    const auto p = make_packet(values(ts, k), 2, false, false);
+    bytes.insert(bytes.end(), p.begin(), p.end());
+  }
+  bytes.push_back(0x00);
+  session.on_bytes_in(bytes, 0);
+  const auto ln = sink.of(static_cast<std::size_t>(sink.index_of("/accel_ln")));
+  ASSERT_EQ(ln.size(), 6u);
+  for (std::size_t i = 0; i < ln.size(); ++i) {
+    const int k = static_cast<int>(i < 3 ? i : i + 2);
+    EXPECT_DOUBLE_EQ(ln[i].t, k * 64 / 32768.0);
+    EXPECT_EQ(ln[i].acc.x(), 2000 + k);
+  }
+  EXPECT_EQ(ln[3].lost_before, 2u);
+  EXPECT_EQ(session.stats().lost_samples, 4u);  // two packets, two streams
+}
+
 TEST(Shimmer3Session, InstreamResponsesBetweenPackets) {
   Handshake h;
   h.host(hex("01"));
@@ -487,15 +516,15 @@ TEST(Shimmer3Session, TimestampPitfallsAreCountedNotFaked) {
   h.host(hex("01"));
   h.device(make_inquiry(64, false, false, 2));
   std::vector<std::uint8_t> bytes;
-  for (std::uint32_t ts : {5000u, 5064u, 0u, 5128u, 5128u, 5064u, 5192u}) {
+  for (std::uint32_t ts : {5000u, 5064u, 0u, 5128u, 5128u, 5192u, 5128u, 5256u, 5320u}) {
     auto p = make_packet(values(ts), 3, false, false);
     bytes.insert(bytes.end(), p.begin(), p.end());
   }
   bytes.push_back(0);
   h.device(bytes);
   const auto ln = h.sink.of(static_cast<std::size_t>(h.sink.index_of("/accel_ln")));
-  ASSERT_EQ(ln.size(), 4u);
-  EXPECT_DOUBLE_EQ(ln.back().t, 192 / 32768.0);
+  ASSERT_EQ(ln.size(), 6u);
+  EXPECT_DOUBLE_EQ(ln.back().t, 320 / 32768.0);
   for (const auto& s : ln) EXPECT_EQ(s.lost_before, 0u);
   EXPECT_EQ(h.session.timestamp_stats().invalid_zero, 1u);
   EXPECT_EQ(h.session.timestamp_stats().duplicates, 1u);
