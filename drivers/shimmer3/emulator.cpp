@@ -113,9 +113,11 @@ Expected<std::unique_ptr<Shimmer3Emulator>> Shimmer3Emulator::create(const Emula
   Expected<core::sim::Scenario> scenario = core::sim::Scenario::parse(config.scenario, config.seed);
   if (!scenario) return scenario.error();
   scenario->repeat(config.repeat);
-  Expected<core::sim::SensorProfile> ln = core::sim::sensor_profile("ls");
+  // LN accel samples from profile "ls", WR accel from "wr" (Table 3), in the requested variant.
+  const std::string variant = config.profile.empty() ? "" : ":" + config.profile;
+  Expected<core::sim::SensorProfile> ln = core::sim::sensor_profile("ls" + variant);
   if (!ln) return ln.error();
-  Expected<core::sim::SensorProfile> wr = core::sim::sensor_profile("wr");
+  Expected<core::sim::SensorProfile> wr = core::sim::sensor_profile("wr" + variant);
   if (!wr) return wr.error();
   if (config.rate_hz != 0.0 && rate_to_ticks(config.rate_hz) == 0)
     return make_error(Errc::kInvalidArgument, "rate " + std::to_string(config.rate_hz) + " Hz is not a Shimmer3 rate");

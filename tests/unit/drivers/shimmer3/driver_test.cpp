@@ -7,6 +7,7 @@
 
 #include "drivers/registry.hpp"
 #include "drivers/shimmer3/emulator.hpp"
+#include "drivers/transport/emulated_transport.hpp"
 #include "test_support.hpp"
 #include "virtual_link.hpp"
 
@@ -14,8 +15,8 @@ namespace gaitd::drivers::shimmer3 {
 namespace {
 
 using testing::RecordingSink;
+using testing::RecordingTransport;
 using testing::SilentLink;
-using testing::VirtualLink;
 
 constexpr std::int64_t kStartNs = 1'000'000'000'000;
 
@@ -33,6 +34,20 @@ std::unique_ptr<Shimmer3Emulator> make_emulator(const std::string& model, std::u
   return std::move(*emulator);
 }
 
+// The emulator on an EmulatedTransport (virtual time); `emulator` stays valid while the link lives.
+struct Link {
+  Shimmer3Emulator* emulator = nullptr;
+  std::unique_ptr<EmulatedTransport> transport;
+  EmulatedTransport& operator*() { return *transport; }
+};
+Link make_link(std::unique_ptr<Shimmer3Emulator> emulator, core::ManualClock& clock,
+               const std::string& name = "virtual:/dev/rfcomm7") {
+  Link link;
+  link.emulator = emulator.get();
+  link.transport = std::make_unique<EmulatedTransport>(std::move(emulator), clock, name);
+  return link;
+}
+
 DeviceConfig shimmer_config(double range_g = 8.0) {
   DeviceConfig config;
   config.driver = "shimmer3";
@@ -43,7 +58,7 @@ DeviceConfig shimmer_config(double range_g = 8.0) {
 }
 
 // Streams `packets` packets through a started driver and checks every sample against the truth.
-void stream_and_compare(Shimmer3Driver& driver, VirtualLink& link, RecordingSink& sink, Shimmer3Emulator& emulator,
+void stream_and_compare(Shimmer3Driver& driver, Transport& link, RecordingSink& sink, Shimmer3Emulator& emulator,
                         std::size_t packets, int timestamp_bytes) {
   std::atomic<bool> stop{false};
   sink.samples.clear();
@@ -79,8 +94,9 @@ void stream_and_compare(Shimmer3Driver& driver, VirtualLink& link, RecordingSink
 
 TEST(Shimmer3Driver, ConnectsToLogAndStreamAndStreams) {
   core::ManualClock clock(kStartNs);
-  auto emulator = make_emulator("shimmer3-ls");
-  VirtualLink link(*emulator, clock);
+  Link rig = make_link(make_emulator("shimmer3-ls"), clock);
+  Shimmer3Emulator* emulator = rig.emulator;
+  RecordingTransport link(*rig);
   RecordingSink sink;
   Shimmer3Driver driver(shimmer_config(), sink, clock);
   Expected<void> started = driver.start(link);
@@ -118,8 +134,9 @@ TEST(Shimmer3Driver, ConnectsToLogAndStreamAndStreams) {
 
 TEST(Shimmer3Driver, ConnectsToBtStreamWithTwoByteTimestamps) {
   core::ManualClock clock(kStartNs);
-  auto emulator = make_emulator("shimmer3-bts", 9);
-  VirtualLink link(*emulator, clock, "virtual:/dev/rfcomm2");
+  Link rig = make_link(make_emulator("shimmer3-bts", 9), clock, "virtual:/dev/rfcomm2");
+  Shimmer3Emulator* emulator = rig.emulator;
+  EmulatedTransport& link = *rig;
   RecordingSink sink;
   Shimmer3Driver driver(shimmer_config(4.0), sink, clock);
   Expected<void> started = driver.start(link);
@@ -142,8 +159,9 @@ TEST(Shimmer3Driver, ConnectsToBtStreamWithTwoByteTimestamps) {
 
 TEST(Shimmer3Driver, SecondGenerationImuUsesTheAhRangeCodesAndLittleEndianMag) {
   core::ManualClock clock(kStartNs);
-  auto emulator = make_emulator("shimmer3-ls+imu=lsm303ahtr+first=kept", 11);
-  VirtualLink link(*emulator, clock);
+  Link rig = make_link(make_emulator("shimmer3-ls+imu=lsm303ahtr+first=kept", 11), clock);
+  Shimmer3Emulator* emulator = rig.emulator;
+  EmulatedTransport& link = *rig;
   RecordingSink sink;
   Shimmer3Driver driver(shimmer_config(8.0), sink, clock);
   Expected<void> started = driver.start(link);
@@ -167,8 +185,9 @@ TEST(Shimmer3Driver, ReadsDeviceCalibrationAndFallsBackWhenErased) {
                                            {"shimmer3-bts+cal=custom", true},
                                            {"shimmer3-ls+cal=erased", false}}) {
     core::ManualClock clock(kStartNs);
-    auto emulator = make_emulator(model);
-    VirtualLink link(*emulator, clock);
+    Link rig = make_link(make_emulator(model), clock);
+    Shimmer3Emulator* emulator = rig.emulator;
+    EmulatedTransport& link = *rig;
     RecordingSink sink;
     Shimmer3Driver driver(shimmer_config(), sink, clock);
     Expected<void> started = driver.start(link);
@@ -185,8 +204,9 @@ TEST(Shimmer3Driver, ReadsDeviceCalibrationAndFallsBackWhenErased) {
 
 TEST(Shimmer3Driver, GyroWhenConfigured) {
   core::ManualClock clock(kStartNs);
-  auto emulator = make_emulator("shimmer3-ls");
-  VirtualLink link(*emulator, clock);
+  Link rig = make_link(make_emulator("shimmer3-ls"), clock);
+  Shimmer3Emulator* emulator = rig.emulator;
+  EmulatedTransport& link = *rig;
   RecordingSink sink;
   DeviceConfig config = shimmer_config();
   config.sensors = {"accel_ln", "accel_wr", "mag", "gyro"};
@@ -227,8 +247,8 @@ TEST(Shimmer3Driver, StreamReportsSilenceAndVanishing) {
     FaultConfig faults;
     faults.stall_at_s = 2.0;
     faults.stall_for_s = 3.0;
-    auto emulator = make_emulator("shimmer3-ls", 5, faults);
-    VirtualLink link(*emulator, clock);
+    Link rig = make_link(make_emulator("shimmer3-ls", 5, faults), clock);
+    EmulatedTransport& link = *rig;
     RecordingSink sink;
     Shimmer3Driver driver(shimmer_config(), sink, clock);
     ASSERT_TRUE(driver.start(link));
@@ -242,8 +262,8 @@ TEST(Shimmer3Driver, StreamReportsSilenceAndVanishing) {
     core::ManualClock clock(kStartNs);
     FaultConfig faults;
     faults.disconnect_at_s = 2.0;
-    auto emulator = make_emulator("shimmer3-ls", 5, faults);
-    VirtualLink link(*emulator, clock);
+    Link rig = make_link(make_emulator("shimmer3-ls", 5, faults), clock);
+    EmulatedTransport& link = *rig;
     RecordingSink sink;
     Shimmer3Driver driver(shimmer_config(), sink, clock);
     ASSERT_TRUE(driver.start(link));
@@ -261,8 +281,9 @@ TEST(Shimmer3Driver, LossesFromDroppedPacketsAreCounted) {
   FaultConfig faults;
   faults.drop_probability = 0.05;
   faults.seed = 3;
-  auto emulator = make_emulator("shimmer3-ls", 5, faults);
-  VirtualLink link(*emulator, clock);
+  Link rig = make_link(make_emulator("shimmer3-ls", 5, faults), clock);
+  Shimmer3Emulator* emulator = rig.emulator;
+  EmulatedTransport& link = *rig;
   RecordingSink sink;
   Shimmer3Driver driver(shimmer_config(), sink, clock);
   ASSERT_TRUE(driver.start(link));
@@ -341,6 +362,11 @@ TEST(Shimmer3Emulator, ModelStrings) {
   ASSERT_TRUE(emulator);
   EXPECT_EQ((*emulator)->mac()[4], 0xAB);
   config.serial = "xyz";
+  EXPECT_FALSE(Shimmer3Emulator::create(config));
+  config.serial.clear();
+  config.profile = "noise";
+  EXPECT_TRUE(Shimmer3Emulator::create(config));
+  config.profile = "no-such-variant";
   EXPECT_FALSE(Shimmer3Emulator::create(config));
 }
 
