@@ -19,6 +19,7 @@ struct TimestampStats {
   std::uint64_t duplicates = 0;
   std::uint64_t reordered = 0;
   std::uint64_t invalid_zero = 0;
+  std::uint64_t corrupt = 0;  // without CRC: a timestamp the next packet proved wrong
 };
 
 // How a command the host sent ended (for the driver's bounded waits).
@@ -39,6 +40,10 @@ class Shimmer3Session final : public Session, private FrameHandler {
   // The port or file the bytes come from: the device id falls back to it when the device does not
   // report its MAC. Takes effect only before an id was derived from a MAC.
   void set_source(const std::string& source);
+  // The driver opened a new connection (reconnect): the device forgot its link settings (CRC, the
+  // in-stream ack prefix, a half-sent command) and stopped sensing; partial input is dropped.
+  // What was learned about the device stays.
+  void new_link();
 
   // For the driver: every complete command passed to on_bytes_out gets a sequence number (1, 2, …).
   std::uint64_t last_command_seq() const { return sent_seq_; }
@@ -58,6 +63,8 @@ class Shimmer3Session final : public Session, private FrameHandler {
   std::optional<std::uint8_t> wr_range_code() const { return wr_range_code_; }
   bool mac_known() const { return mac_known_; }
   const TimestampStats& timestamp_stats() const { return ts_stats_; }
+  // The raw timestamp of the first sample (t = 0), modulo the counter width.
+  std::uint64_t first_timestamp() const { return unwrapper_.first_ticks() % unwrapper_.modulus(); }
   std::uint64_t unanswered_commands() const { return unanswered_; }
   std::uint8_t last_status_byte() const { return status_byte_; }
 
@@ -150,6 +157,9 @@ class Shimmer3Session final : public Session, private FrameHandler {
 
   TimestampUnwrapper unwrapper_;
   TimestampStats ts_stats_;
+  std::array<core::RawSample, 2> held_{};  // the samples of a packet the unwrapper holds
+  std::size_t held_count_ = 0;
+  void emit(core::RawSample& sample, double t, std::uint32_t lost);
 };
 
 // "shimmer3-XXXX" from the last two MAC bytes, as Shimmer names its devices (§7 NV_MAC_ADDRESS).
