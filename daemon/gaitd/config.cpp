@@ -1,0 +1,627 @@
+#include "daemon/gaitd/config.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+#include <toml++/toml.h>
+#include <utility>
+
+namespace gaitd::daemon {
+namespace {
+
+constexpr std::array<std::string_view, 7> kLogLevelNames = {"trace", "debug", "info", "warn",
+                                                            "error", "critical", "off"};
+
+// A numeric interval for messages and checks: "(0, 120]".
+struct Range {
+  double lo;
+  double hi;
+  bool lo_open = false;
+  bool hi_open = false;
+
+  bool contains(double v) const {
+    if (lo_open ? !(v > lo) : !(v >= lo)) return false;
+    if (hi_open ? !(v < hi) : !(v <= hi)) return false;
+    return true;
+  }
+  std::string describe() const {
+    std::ostringstream s;
+    s << (lo_open ? '(' : '[') << lo << ", ";
+    if (std::isinf(hi))
+      s << "∞)";
+    else
+      s << hi << (hi_open ? ')' : ']');
+    return s.str();
+  }
+};
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string type_name(const toml::node& node) {
+  switch (node.type()) {
+    case toml::node_type::table: return "a table";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a float";
+    case toml::node_type::boolean: return "a boolean";
+    case toml::node_type::date: return "a date";
+    case toml::node_type::time: return "a time";
+    case toml::node_type::date_time: return "a date-time";
+    default: return "nothing";
+  }
+}
+
+std::string join(std::span<const std::string_view> names) {
+  std::string out;
+  for (std::string_view n : names) {
+    if (!out.empty()) out += ", ";
+    out += n;
+  }
+  return out;
+}
+
+// Reads one TOML table: every key it knows is taken exactly once; finish() rejects the rest.
+class TableReader {
+ public:
+  TableReader(const toml::table& table, std::string prefix, const std::string& file)
+      : table_(table), prefix_(std::move(prefix)), file_(file) {}
+
+  std::string full(std::string_view key) const { return prefix_.empty() ? std::string(key) : prefix_ + "." + std::string(key); }
+
+  [[noreturn]] void fail(const toml::node* at, std::string_view key, const std::string& what) const {
+    throw ConfigError(where(at) + full(key) + ": " + what);
+  }
+
+  std::string where(const toml::node* at) const {
+    std::ostringstream s;
+    s << file_;
+    const toml::source_region& src = at != nullptr ? at->source() : table_.source();
+    if (src.begin.line != 0) s << ':' << src.begin.line << ':' << src.begin.column;
+    s << ": ";
+    return s.str();
+  }
+
+  const toml::node* take(std::string_view key) {
+    known_.emplace_back(key);
+    return table_.get(key);
+  }
+
+  void boolean(std::string_view key, bool& out) {
+    if (const toml::node* n = take(key)) {
+      if (const auto* b = n->as_boolean())
+        out = b->get();
+      else
+        fail(n, key, "must be true or false (got " + type_name(*n) + ")");
+    }
+  }
+
+  template <class T>
+  void integer(std::string_view key, T& out, std::int64_t lo, std::int64_t hi) {
+    if (const toml::node* n = take(key)) out = static_cast<T>(integer_value(n, key, lo, hi));
+  }
+
+  std::int64_t integer_value(const toml::node* n, std::string_view key, std::int64_t lo, std::int64_t hi) const {
+    const auto* i = n->as_integer();
+    if (i == nullptr) fail(n, key, "must be an integer (got " + type_name(*n) + ")");
+    const std::int64_t v = i->get();
+    if (v < lo || v > hi)
+      fail(n, key, "must be between " + std::to_string(lo) + " and " + std::to_string(hi) + " (got " +
+                       std::to_string(v) + ")");
+    return v;
+  }
+
+  void number(std::string_view key, double& out, Range range) {
+    if (const toml::node* n = take(key)) out = number_value(n, key, range);
+  }
+
+  void optional_number(std::string_view key, std::optional<double>& out, Range range) {
+    if (const toml::node* n = take(key)) out = number_value(n, key, range);
+  }
+
+  double number_value(const toml::node* n, std::string_view key, Range range) const {
+    double v = 0.0;
+    if (const auto* f = n->as_floating_point())
+      v = f->get();
+    else if (const auto* i = n->as_integer())
+      v = static_cast<double>(i->get());
+    else
+      fail(n, key, "must be a number (got " + type_name(*n) + ")");
+    if (!std::isfinite(v)) fail(n, key, "must be a finite number");
+    if (!range.contains(v)) {
+      std::ostringstream got;
+      got << v;
+      fail(n, key, "must be in " + range.describe() + " (got " + got.str() + ")");
+    }
+    return v;
+  }
+
+  // Returns the node too, so callers can point later cross-checks at it.
+  const toml::node* string(std::string_view key, std::string& out) {
+    const toml::node* n = take(key);
+    if (n != nullptr) out = string_value(n, key);
+    return n;
+  }
+
+  std::string string_value(const toml::node* n, std::string_view key) const {
+    const auto* s = n->as_string();
+    if (s == nullptr) fail(n, key, "must be a string (got " + type_name(*n) + ")");
+    return s->get();
+  }
+
+  template <class E, std::size_t N>
+  const toml::node* choice(std::string_view key, E& out, const std::array<std::pair<std::string_view, E>, N>& choices) {
+    const toml::node* n = take(key);
+    if (n == nullptr) return nullptr;
+    const std::string v = string_value(n, key);
+    for (const auto& [name, value] : choices)
+      if (name == v) {
+        out = value;
+        return n;
+      }
+    std::array<std::string_view, N> names;
+    for (std::size_t i = 0; i < N; ++i) names[i] = choices[i].first;
+    fail(n, key, "must be one of " + join(names) + " (got \"" + v + "\")");
+  }
+
+  const toml::node* strings(std::string_view key, std::vector<std::string>& out) {
+    const toml::node* n = take(key);
+    if (n == nullptr) return nullptr;
+    const auto* arr = n->as_array();
+    if (arr == nullptr) fail(n, key, "must be an array of strings (got " + type_name(*n) + ")");
+    out.clear();
+    for (const toml::node& item : *arr) {
+      const auto* s = item.as_string();
+      if (s == nullptr) fail(&item, key, "must be an array of strings (an element is " + type_name(item) + ")");
+      out.push_back(s->get());
+    }
+    return n;
+  }
+
+  const toml::table* subtable(std::string_view key) {
+    const toml::node* n = take(key);
+    if (n == nullptr) return nullptr;
+    const auto* t = n->as_table();
+    if (t == nullptr) fail(n, key, "must be a table (got " + type_name(*n) + ")");
+    return t;
+  }
+
+  // Every key not taken is a typo or a key of another version: refuse it, naming it.
+  void finish() const {
+    for (auto&& [k, v] : table_) {
+      const std::string_view name = k.str();
+      if (std::find(known_.begin(), known_.end(), name) == known_.end()) {
+        std::ostringstream s;
+        s << file_;
+        if (k.source().begin.line != 0) s << ':' << k.source().begin.line << ':' << k.source().begin.column;
+        s << ": unknown key '" << full(name) << "'";
+        if (!known_.empty()) {
+          std::vector<std::string_view> names(known_.begin(), known_.end());
+          s << " (known in " << (prefix_.empty() ? std::string("the top level") : "[" + prefix_ + "]")
+            << ": " << join(names) << ")";
+        }
+        throw ConfigError(s.str());
+      }
+    }
+  }
+
+  const std::string& file() const { return file_; }
+
+ private:
+  const toml::table& table_;
+  std::string prefix_;
+  const std::string& file_;
+  std::vector<std::string> known_;
+};
+
+const Range kPositive{0.0, kInf, true, false};
+const Range kNonNegative{0.0, kInf, false, false};
+
+std::string format_double(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+void read_server(TableReader r, ServerConfig& s) {
+  r.string("socket", s.socket);
+  if (const toml::node* n = r.take("socket_mode")) {
+    // TOML has octal integers (0o660); a quoted "0660" is accepted too because that is how
+    // chmod and systemd's SocketMode= spell it.
+    std::int64_t mode = 0;
+    if (n->as_integer() != nullptr) {
+      mode = n->as_integer()->get();
+    } else if (n->as_string() != nullptr) {
+      const std::string text = n->as_string()->get();
+      const bool octal = !text.empty() && text.size() <= 4 &&
+                         std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '7'; });
+      if (!octal) r.fail(n, "socket_mode", "must be octal permission bits like 0o660 or \"0660\" (got \"" + text + "\")");
+      mode = std::stoll(text, nullptr, 8);
+    } else {
+      r.fail(n, "socket_mode", "must be octal permission bits like 0o660 (got " + type_name(*n) + ")");
+    }
+    if (mode < 0 || mode > 0777) r.fail(n, "socket_mode", "must be permission bits between 0o000 and 0o777");
+    if ((mode & 0600) != 0600)
+      r.fail(n, "socket_mode", "must give the owner read and write (0o600 at least), or the daemon locks itself out");
+    s.socket_mode = static_cast<std::uint32_t>(mode);
+  }
+  r.string("socket_group", s.socket_group);
+  r.boolean("tcp", s.tcp);
+  if (const toml::node* n = r.string("tcp_address", s.tcp_address)) {
+    // The protocol has no authentication: only loopback addresses are allowed (DESIGN.md §5).
+    if (s.tcp_address != "127.0.0.1" && s.tcp_address != "::1")
+      r.fail(n, "tcp_address", "must be a loopback address, \"127.0.0.1\" or \"::1\" (got \"" + s.tcp_address + "\")");
+  }
+  r.integer("tcp_port", s.tcp_port, 1, 65535);
+  r.integer("max_clients", s.max_clients, 1, 4096);
+  r.integer("client_queue_bytes", s.client_queue_bytes, 65536, std::int64_t{1} << 30);
+  r.number("stuck_timeout_s", s.stuck_timeout_s, Range{0.1, 3600.0});
+  r.number("request_timeout_s", s.request_timeout_s, Range{0.1, 3600.0});
+  r.number("shutdown_flush_s", s.shutdown_flush_s, Range{0.0, 60.0});
+  r.finish();
+}
+
+void check_file_name(TableReader& r, const toml::node* n, const std::string& pattern) {
+  static constexpr std::array<std::string_view, 5> kPlaceholders = {"date", "time", "name", "host", "seq"};
+  if (pattern.empty()) r.fail(n, "file_name", "must not be empty");
+  if (pattern.find('/') != std::string::npos) r.fail(n, "file_name", "must be a file name, without '/'");
+  for (std::size_t i = 0; i < pattern.size(); ++i) {
+    if (pattern[i] == '}') r.fail(n, "file_name", "has a '}' without '{'");
+    if (pattern[i] != '{') continue;
+    const std::size_t close = pattern.find('}', i);
+    if (close == std::string::npos) r.fail(n, "file_name", "has a '{' without '}'");
+    const std::string_view name(pattern.data() + i + 1, close - i - 1);
+    if (std::find(kPlaceholders.begin(), kPlaceholders.end(), name) == kPlaceholders.end())
+      r.fail(n, "file_name", "unknown placeholder {" + std::string(name) + "} (known: " + join(kPlaceholders) + ")");
+    i = close;
+  }
+}
+
+void read_capture(TableReader r, CaptureConfig& c) {
+  if (const toml::node* n = r.string("directory", c.directory)) {
+    if (!c.directory.empty() && c.directory.front() != '/')
+      r.fail(n, "directory", "must be an absolute path (got \"" + c.directory + "\")");
+  }
+  r.boolean("always_on", c.always_on);
+  if (const toml::node* n = r.string("file_name", c.file_name)) check_file_name(r, n, c.file_name);
+  r.integer("rotate_size_mib", c.rotate_size_mib, 0, std::int64_t{1} << 20);
+  r.number("rotate_interval_s", c.rotate_interval_s, Range{0.0, 7.0 * 86400.0});
+  if (c.rotate_interval_s != 0.0 && c.rotate_interval_s < 1.0)
+    r.fail(r.take("rotate_interval_s"), "rotate_interval_s", "must be 0 (off) or at least 1 s");
+  r.number("flush_interval_s", c.flush_interval_s, Range{0.01, 3600.0});
+  r.finish();
+}
+
+LogLevel level_value(TableReader& r, const toml::node* n, std::string_view key) {
+  const std::string v = r.string_value(n, key);
+  if (auto level = parse_log_level(v)) return *level;
+  r.fail(n, key, "must be one of " + join(kLogLevelNames) + " (got \"" + v + "\")");
+}
+
+void read_log(TableReader r, LogConfig& l) {
+  if (const toml::node* n = r.take("level")) l.level = level_value(r, n, "level");
+  r.choice("sink", l.sink,
+           std::array<std::pair<std::string_view, LogSink>, 3>{
+               {{"auto", LogSink::kAuto}, {"journal", LogSink::kJournal}, {"stderr", LogSink::kStderr}}});
+  if (const toml::table* t = r.subtable("components")) {
+    TableReader c(*t, r.full("components"), r.file());
+    for (std::size_t i = 0; i < kLogComponents.size(); ++i)
+      if (const toml::node* n = c.take(kLogComponents[i])) l.components[i] = level_value(c, n, kLogComponents[i]);
+    c.finish();
+  }
+  r.finish();
+}
+
+void read_segmentation(TableReader r, core::SegmentationConfig& s) {
+  using core::SegmentationMode;
+  r.choice("mode", s.mode,
+           std::array<std::pair<std::string_view, SegmentationMode>, 3>{{{"motion", SegmentationMode::kMotion},
+                                                                         {"fixed", SegmentationMode::kFixed},
+                                                                         {"marks", SegmentationMode::kMarks}}});
+  r.number("margin_s", s.margin_s, Range{0.0, 2.0});
+  r.number("max_segment_s", s.max_segment_s, Range{0.1, 120.0});
+  r.number("window_s", s.window_s, Range{0.0, 120.0, true});
+  r.number("onset_sigma", s.onset_sigma, Range{0.0, 1000.0, true});
+  r.number("still_sigma", s.still_sigma, Range{0.0, 1000.0, true});
+  r.number("end_velocity_fraction", s.end_velocity_fraction, Range{0.0, 1.0, true, true});
+  r.number("min_speed", s.min_speed, Range{0.0, 10.0});
+  r.number("rest_sigma", s.rest_sigma, Range{0.0, 1000.0, true});
+  if (s.window_s > s.max_segment_s)
+    r.fail(r.take("window_s"), "window_s",
+           "must not exceed max_segment_s (" + format_double(s.max_segment_s) + " s)");
+  if (2.0 * s.margin_s >= s.max_segment_s)
+    r.fail(r.take("margin_s"), "margin_s",
+           "twice the margin must be shorter than max_segment_s (" + format_double(s.max_segment_s) + " s)");
+  if (s.still_sigma > s.onset_sigma)
+    r.fail(r.take("still_sigma"), "still_sigma",
+           "must not exceed onset_sigma (" + format_double(s.onset_sigma) + "): still would never end motion");
+  r.finish();
+}
+
+void read_ofi(TableReader r, core::OfiConfig& o) {
+  r.optional_number("fc", o.fc, Range{0.0, 1000.0, true});
+  r.number("fc_min", o.fc_min, Range{0.0, 1000.0, true});
+  r.number("fc_max", o.fc_max, Range{0.0, 1000.0, true});
+  r.integer("grid", o.grid, 2, 10000);
+  r.number("tol", o.tol, Range{0.0, 1.0, true, true});
+  r.number("close", o.close, Range{0.0, 1.0, true});
+  r.number("beta", o.beta, Range{0.0, 10.0, true});
+  r.number("cap_factor", o.cap_factor, Range{0.0, 10.0, true});
+  if (!(o.fc_min < o.fc_max))
+    r.fail(r.take("fc_max"), "fc_max", "must be greater than fc_min (" + format_double(o.fc_min) + " Hz)");
+  r.finish();
+}
+
+void read_pipeline(TableReader r, core::PipelineConfig& p) {
+  if (const toml::node* n = r.take("methods")) {
+    // "all" or a list of names; a string list is the common case, "all" the default.
+    core::MethodSet set;
+    auto add = [&](const toml::node* at, const std::string& name) {
+      if (name == "all") {
+        for (core::Method m : core::kAllMethods) set.insert(m);
+        return;
+      }
+      const auto m = core::parse_method(name);
+      if (!m) {
+        std::array<std::string_view, core::kMethodCount + 1> names;
+        for (std::size_t i = 0; i < core::kMethodCount; ++i) names[i] = core::method_name(core::kAllMethods[i]);
+        names[core::kMethodCount] = "all";
+        r.fail(at, "methods", "unknown method \"" + name + "\" (known: " + join(names) + ")");
+      }
+      if (set.contains(*m)) r.fail(at, "methods", "lists \"" + name + "\" twice");
+      set.insert(*m);
+    };
+    if (n->as_string() != nullptr) {
+      add(n, n->as_string()->get());
+    } else if (const auto* arr = n->as_array()) {
+      for (const toml::node& item : *arr) {
+        if (item.as_string() == nullptr)
+          r.fail(&item, "methods", "must be \"all\" or an array of method names (an element is " + type_name(item) + ")");
+        add(&item, item.as_string()->get());
+      }
+    } else {
+      r.fail(n, "methods", "must be \"all\" or an array of method names (got " + type_name(*n) + ")");
+    }
+    if (set.empty()) r.fail(n, "methods", "must name at least one method");
+    p.methods = set;
+  }
+  const toml::node* primary_node = nullptr;
+  if (const toml::node* n = r.take("primary")) {
+    const std::string name = r.string_value(n, "primary");
+    const auto m = core::parse_method(name);
+    if (!m) r.fail(n, "primary", "unknown method \"" + name + "\"");
+    p.primary = *m;
+    primary_node = n;
+  }
+  if (!p.methods.contains(p.primary))
+    r.fail(primary_node != nullptr ? primary_node : r.take("methods"), "primary",
+           "method \"" + std::string(core::method_name(p.primary)) + "\" is not in pipeline.methods");
+  using core::Axis;
+  r.choice("axis", p.axis, std::array<std::pair<std::string_view, Axis>, 3>{{{"x", Axis::kX}, {"y", Axis::kY}, {"z", Axis::kZ}}});
+  r.number("calib_window_s", p.calib_window_s, Range{0.05, 60.0});
+  r.optional_number("ddi_window_s", p.ddi_window_s, Range{0.0, 60.0, true});
+  r.number("saturation_fraction", p.saturation_fraction, Range{0.0, 0.5, false, true});
+  if (const toml::table* t = r.subtable("segmentation")) read_segmentation(TableReader(*t, r.full("segmentation"), r.file()), p.segmentation);
+  if (const toml::table* t = r.subtable("ofi")) read_ofi(TableReader(*t, r.full("ofi"), r.file()), p.ofi);
+  if (p.ddi_window_s && 2.0 * *p.ddi_window_s >= p.segmentation.max_segment_s)
+    r.fail(r.take("ddi_window_s"), "ddi_window_s",
+           "twice the window must be shorter than segmentation.max_segment_s (" +
+               format_double(p.segmentation.max_segment_s) + " s)");
+  r.finish();
+}
+
+bool is_hex4(std::string_view s) {
+  return s.size() == 4 && std::all_of(s.begin(), s.end(), [](char c) { return std::isxdigit(static_cast<unsigned char>(c)); });
+}
+
+// Returns what is wrong with a port value, or "" if it is well formed (DESIGN.md §7).
+std::string port_problem(const std::string& port) {
+  if (port.empty()) return "must not be empty";
+  if (port == "auto") return "";
+  if (port.front() == '/') return "";
+  if (port.rfind("usb:", 0) == 0) {
+    std::vector<std::string_view> parts;
+    std::string_view rest(port);
+    rest.remove_prefix(4);
+    while (true) {
+      const std::size_t colon = rest.find(':');
+      parts.push_back(rest.substr(0, colon));
+      if (colon == std::string_view::npos) break;
+      rest.remove_prefix(colon + 1);
+    }
+    if (parts.size() < 2 || parts.size() > 3 || !is_hex4(parts[0]) || !is_hex4(parts[1]) ||
+        (parts.size() == 3 && parts[2].empty()))
+      return "must be usb:VID:PID[:SERIAL] with 4-digit hexadecimal VID and PID (got \"" + port + "\")";
+    return "";
+  }
+  if (port.rfind("emulate:", 0) == 0) {
+    if (port.size() == 8 || port[8] == ',') return "emulate: needs a scenario, e.g. emulate:paper (got \"" + port + "\")";
+    return "";
+  }
+  return "must be a device path (/dev/…), auto, usb:VID:PID[:SERIAL] or emulate:SCENARIO (got \"" + port + "\")";
+}
+
+bool valid_name(std::string_view s) {
+  return !s.empty() && s.size() <= 64 && std::all_of(s.begin(), s.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
+  });
+}
+
+drivers::DeviceConfig read_device(TableReader r) {
+  drivers::DeviceConfig d;
+  const toml::node* driver_node = r.take("driver");
+  if (driver_node == nullptr) r.fail(nullptr, "driver", "is required (one of " + join(kKnownDrivers) + ")");
+  d.driver = r.string_value(driver_node, "driver");
+  if (std::find(kKnownDrivers.begin(), kKnownDrivers.end(), d.driver) == kKnownDrivers.end())
+    r.fail(driver_node, "driver", "must be one of " + join(kKnownDrivers) + " (got \"" + d.driver + "\")");
+  const bool shimmer = d.driver == "shimmer3";
+
+  if (const toml::node* n = r.string("port", d.port)) {
+    if (std::string problem = port_problem(d.port); !problem.empty()) r.fail(n, "port", problem);
+  }
+  if (const toml::node* n = r.string("name", d.name)) {
+    // The name becomes the device part of stream names ("<device>/<sensor>") and of globs.
+    if (!valid_name(d.name))
+      r.fail(n, "name", "must be 1–64 letters, digits, '-', '_' or '.' (got \"" + d.name + "\")");
+  }
+  r.number("rate_hz", d.rate_hz, Range{0.0, 10000.0});
+  if (const toml::node* n = r.strings("sensors", d.sensors)) {
+    std::set<std::string> seen;
+    for (const std::string& s : d.sensors) {
+      if (!valid_name(s)) r.fail(n, "sensors", "sensor names are letters, digits, '-', '_' or '.' (got \"" + s + "\")");
+      if (!seen.insert(s).second) r.fail(n, "sensors", "lists \"" + s + "\" twice");
+    }
+  }
+  if (const toml::node* n = r.take("wr_range_g")) {
+    if (!shimmer) r.fail(n, "wr_range_g", "applies to driver \"shimmer3\" only");
+    const double g = r.number_value(n, "wr_range_g", Range{2.0, 16.0});
+    if (g != 2.0 && g != 4.0 && g != 8.0 && g != 16.0) r.fail(n, "wr_range_g", "must be 2, 4, 8 or 16 (got " + format_double(g) + ")");
+    d.wr_range_g = g;
+  }
+  if (const toml::node* n = r.take("baud")) {
+    static constexpr std::array<std::int64_t, 11> kBauds = {0,      9600,   19200,  38400,   57600,  115200,
+                                                            230400, 460800, 921600, 2000000, 4000000};
+    const std::int64_t b = r.integer_value(n, "baud", 0, 4000000);
+    if (std::find(kBauds.begin(), kBauds.end(), b) == kBauds.end())
+      r.fail(n, "baud", "must be 0 (detect) or a standard rate: 9600 … 921600, 2000000, 4000000 (got " + std::to_string(b) + ")");
+    d.baud = static_cast<std::uint32_t>(b);
+  }
+  if (const toml::node* n = r.take("output")) {
+    if (shimmer) r.fail(n, "output", "applies to driver \"xsens-mti\" only");
+    const std::string v = r.string_value(n, "output");
+    if (v != "auto" && v != "mtdata2" && v != "legacy") r.fail(n, "output", "must be one of auto, mtdata2, legacy (got \"" + v + "\")");
+    d.output = v;
+  }
+  r.finish();
+  return d;
+}
+
+std::string position(const std::string& file, const toml::node& n) {
+  std::ostringstream s;
+  s << file;
+  if (n.source().begin.line != 0) s << ':' << n.source().begin.line << ':' << n.source().begin.column;
+  return s.str();
+}
+
+}  // namespace
+
+std::optional<LogLevel> parse_log_level(std::string_view name) {
+  for (std::size_t i = 0; i < kLogLevelNames.size(); ++i)
+    if (kLogLevelNames[i] == name) return static_cast<LogLevel>(i);
+  if (name == "warning") return LogLevel::kWarn;
+  return std::nullopt;
+}
+
+std::string_view log_level_name(LogLevel level) { return kLogLevelNames[static_cast<std::size_t>(level)]; }
+
+LogLevel LogConfig::level_of(std::string_view component) const {
+  for (std::size_t i = 0; i < kLogComponents.size(); ++i)
+    if (kLogComponents[i] == component && components[i]) return *components[i];
+  return level;
+}
+
+DaemonConfig parse_config(std::string_view text, const std::string& source) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream s;
+    s << source << ':' << e.source().begin.line << ':' << e.source().begin.column << ": " << e.description();
+    throw ConfigError(s.str());
+  }
+  DaemonConfig config;
+  config.source = source;
+  TableReader r(root, "", source);
+  if (const toml::table* t = r.subtable("server")) read_server(TableReader(*t, "server", source), config.server);
+  if (const toml::table* t = r.subtable("capture")) read_capture(TableReader(*t, "capture", source), config.capture);
+  if (const toml::table* t = r.subtable("log")) read_log(TableReader(*t, "log", source), config.log);
+  if (const toml::table* t = r.subtable("pipeline")) read_pipeline(TableReader(*t, "pipeline", source), config.pipeline);
+  if (const toml::node* n = r.take("device")) {
+    const auto* arr = n->as_array();
+    if (arr == nullptr || !arr->is_array_of_tables())
+      r.fail(n, "device", "must be written as [[device]] tables, one per device");
+    std::set<std::string> names;
+    std::set<std::string> ports;
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      const toml::table& t = *arr->get(i)->as_table();
+      const std::string prefix = "device[" + std::to_string(i) + "]";
+      drivers::DeviceConfig d = read_device(TableReader(t, prefix, source));
+      if (!d.name.empty() && !names.insert(d.name).second)
+        throw ConfigError(position(source, *t.get("name")) + ": " + prefix + ".name: \"" + d.name +
+                          "\" is used by another device");
+      // Two devices cannot share one serial line; "auto" and emulators may repeat.
+      if (d.port != "auto" && d.port.rfind("emulate:", 0) != 0 && !ports.insert(d.port).second)
+        throw ConfigError(position(source, *t.get("port")) + ": " + prefix + ".port: \"" + d.port +
+                          "\" is used by another device");
+      config.devices.push_back(std::move(d));
+    }
+  }
+  r.finish();
+  return config;
+}
+
+DaemonConfig load_config_file(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ConfigFileError(path.string() + ": is a directory, not a configuration file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigFileError(path.string() + ": cannot read configuration: " + std::strerror(errno));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ConfigFileError(path.string() + ": read error");
+  return parse_config(text.str(), path.string());
+}
+
+DaemonConfig load_config(const std::optional<std::filesystem::path>& explicit_path) {
+  if (explicit_path) return load_config_file(*explicit_path);
+  std::error_code ec;
+  if (std::filesystem::exists(kDefaultConfigPath, ec)) return load_config_file(kDefaultConfigPath);
+  return DaemonConfig{};
+}
+
+std::string expand_capture_name(std::string_view pattern, std::string_view name, std::int64_t unix_seconds,
+                                std::string_view host, unsigned seq) {
+  std::tm tm{};
+  const std::time_t t = static_cast<std::time_t>(unix_seconds);
+  gmtime_r(&t, &tm);
+  char date[16];
+  char time[16];
+  char seq_text[16];
+  std::strftime(date, sizeof date, "%Y%m%d", &tm);
+  std::strftime(time, sizeof time, "%H%M%S", &tm);
+  std::snprintf(seq_text, sizeof seq_text, "%04u", seq % 10000u);
+  std::string out;
+  for (std::size_t i = 0; i < pattern.size(); ++i) {
+    const std::size_t close = pattern[i] == '{' ? pattern.find('}', i) : std::string_view::npos;
+    if (close == std::string_view::npos) {
+      out += pattern[i];
+      continue;
+    }
+    const std::string_view key = pattern.substr(i + 1, close - i - 1);
+    if (key == "date")
+      out += date;
+    else if (key == "time")
+      out += time;
+    else if (key == "name")
+      out += name.empty() ? std::string_view("session") : name;
+    else if (key == "host")
+      out += host;
+    else if (key == "seq")
+      out += seq_text;
+    else
+      out += pattern.substr(i, close - i + 1);
+    i = close;
+  }
+  // A session name from a client must not escape the capture directory.
+  std::replace(out.begin(), out.end(), '/', '_');
+  return out;
+}
+
+}  // namespace gaitd::daemon

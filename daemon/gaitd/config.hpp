@@ -1,0 +1,102 @@
+#pragma once
+// The daemon's configuration file (DESIGN.md §7, docs/CONFIGURATION.md): [server], [capture], [log],
+// [pipeline] and one [[device]] table per device. Loading is strict: an unknown key, a value of the
+// wrong type or out of range is a ConfigError whose message names the file, the line and the key,
+// because a silently ignored typo in a lab's config costs a day of recordings.
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/config.hpp"
+#include "drivers/device_config.hpp"
+
+namespace gaitd::daemon {
+
+inline constexpr const char* kDefaultConfigPath = "/etc/gaitd/gaitd.toml";
+
+// A bad key or value (exit code 2). The message already names the file, line and key.
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The file exists but cannot be read (exit code 3).
+class ConfigFileError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// spdlog's level order, without pulling spdlog into every includer.
+enum class LogLevel : std::uint8_t { kTrace, kDebug, kInfo, kWarn, kError, kCritical, kOff };
+std::optional<LogLevel> parse_log_level(std::string_view name);
+std::string_view log_level_name(LogLevel level);
+
+// The per-component loggers (STYLE.md rule 9). Other areas fetch them with spdlog::get(name).
+inline constexpr std::array<std::string_view, 6> kLogComponents = {"daemon",   "server", "pipeline",
+                                                                   "capture",  "xsens",  "shimmer3"};
+
+enum class LogSink : std::uint8_t { kAuto, kJournal, kStderr };
+
+struct ServerConfig {
+  std::string socket;                 // "" = default resolution (socket_path.hpp)
+  std::uint32_t socket_mode = 0660;   // permission bits of the Unix socket file
+  std::string socket_group;           // "" = the daemon's primary group
+  bool tcp = false;                   // loopback TCP listener, off by default (no authentication)
+  std::string tcp_address = "127.0.0.1";  // "127.0.0.1" or "::1": loopback only
+  std::uint16_t tcp_port = 7040;
+  std::uint32_t max_clients = 64;
+  std::uint64_t client_queue_bytes = 4u << 20;  // per-client send queue bound
+  double stuck_timeout_s = 5.0;       // a client whose queue stays full this long is disconnected
+  double request_timeout_s = 10.0;    // a started request line must end within this time
+  double shutdown_flush_s = 1.0;      // on stop, how long queued messages may still drain
+};
+
+struct CaptureConfig {
+  std::string directory;              // "" = $STATE_DIRECTORY/captures, else $XDG_STATE_HOME/gaitd/captures
+  bool always_on = false;             // record every session from start-up
+  std::string file_name = "{date}T{time}Z-{name}.gaitcap";  // placeholders: date time name host seq
+  std::uint64_t rotate_size_mib = 0;  // 0 = no size rotation
+  double rotate_interval_s = 0.0;     // 0 = no time rotation
+  double flush_interval_s = 1.0;      // fdatasync period; bounds what a power cut can lose
+};
+
+struct LogConfig {
+  LogLevel level = LogLevel::kInfo;
+  std::array<std::optional<LogLevel>, kLogComponents.size()> components{};  // overrides, by kLogComponents index
+  LogSink sink = LogSink::kAuto;
+
+  LogLevel level_of(std::string_view component) const;
+};
+
+struct DaemonConfig {
+  std::string source = "(built-in defaults)";  // the file it came from, for messages
+  ServerConfig server;
+  CaptureConfig capture;
+  LogConfig log;
+  core::PipelineConfig pipeline;
+  std::vector<drivers::DeviceConfig> devices;
+};
+
+// Driver names accepted in [[device]] driver = "…" (DESIGN.md §4).
+inline constexpr std::array<std::string_view, 2> kKnownDrivers = {"xsens-mti", "shimmer3"};
+
+// Parses TOML text; `source` names it in messages. Throws ConfigError.
+DaemonConfig parse_config(std::string_view text, const std::string& source);
+// Reads and parses a file. Throws ConfigFileError (unreadable) or ConfigError.
+DaemonConfig load_config_file(const std::filesystem::path& path);
+// The configuration gaitd runs with: `explicit_path` if given (must exist), else the default path
+// if it exists, else the built-in defaults.
+DaemonConfig load_config(const std::optional<std::filesystem::path>& explicit_path);
+
+// Expands [capture] file_name for one capture. Placeholders: {date} (YYYYMMDD, UTC), {time}
+// (HHMMSS, UTC), {name} (session name, "session" if empty), {host}, {seq} (4 digits).
+std::string expand_capture_name(std::string_view pattern, std::string_view name, std::int64_t unix_seconds,
+                                std::string_view host, unsigned seq);
+
+}  // namespace gaitd::daemon

@@ -1,0 +1,455 @@
+// The configuration loader: every key, defaults, unknown keys, wrong types, out-of-range values and
+// cross-key checks, each error naming the file, the line and the key.
+#include "daemon/gaitd/config.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace gaitd::daemon {
+namespace {
+
+using ::testing::HasSubstr;
+
+DaemonConfig parse(const std::string& text) { return parse_config(text, "test.toml"); }
+
+// The message of the ConfigError the text raises ("" when it parses).
+std::string error_of(const std::string& text) {
+  try {
+    parse(text);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Config, EmptyFileGivesDocumentedDefaults) {
+  const DaemonConfig c = parse("");
+  EXPECT_EQ(c.source, "test.toml");
+  EXPECT_EQ(c.server.socket, "");
+  EXPECT_EQ(c.server.socket_mode, 0660u);
+  EXPECT_EQ(c.server.socket_group, "");
+  EXPECT_FALSE(c.server.tcp);
+  EXPECT_EQ(c.server.tcp_address, "127.0.0.1");
+  EXPECT_EQ(c.server.tcp_port, 7040);
+  EXPECT_EQ(c.server.max_clients, 64u);
+  EXPECT_EQ(c.server.client_queue_bytes, 4u << 20);
+  EXPECT_DOUBLE_EQ(c.server.stuck_timeout_s, 5.0);
+  EXPECT_DOUBLE_EQ(c.server.request_timeout_s, 10.0);
+  EXPECT_DOUBLE_EQ(c.server.shutdown_flush_s, 1.0);
+  EXPECT_EQ(c.capture.directory, "");
+  EXPECT_FALSE(c.capture.always_on);
+  EXPECT_EQ(c.capture.file_name, "{date}T{time}Z-{name}.gaitcap");
+  EXPECT_EQ(c.capture.rotate_size_mib, 0u);
+  EXPECT_DOUBLE_EQ(c.capture.rotate_interval_s, 0.0);
+  EXPECT_DOUBLE_EQ(c.capture.flush_interval_s, 1.0);
+  EXPECT_EQ(c.log.level, LogLevel::kInfo);
+  EXPECT_EQ(c.log.sink, LogSink::kAuto);
+  for (std::string_view component : kLogComponents) EXPECT_EQ(c.log.level_of(component), LogLevel::kInfo);
+  const core::PipelineConfig defaults;
+  EXPECT_EQ(c.pipeline.methods, core::MethodSet::all());
+  EXPECT_EQ(c.pipeline.primary, core::Method::kMsi);
+  EXPECT_EQ(c.pipeline.axis, core::Axis::kZ);
+  EXPECT_EQ(c.pipeline.segmentation.mode, core::SegmentationMode::kMotion);
+  EXPECT_DOUBLE_EQ(c.pipeline.segmentation.margin_s, 0.05);
+  EXPECT_DOUBLE_EQ(c.pipeline.segmentation.max_segment_s, 8.0);
+  EXPECT_DOUBLE_EQ(c.pipeline.calib_window_s, 1.0);
+  EXPECT_FALSE(c.pipeline.ddi_window_s.has_value());
+  EXPECT_FALSE(c.pipeline.ofi.fc.has_value());
+  EXPECT_EQ(c.pipeline.ofi.grid, 64);
+  EXPECT_DOUBLE_EQ(c.pipeline.saturation_fraction, defaults.saturation_fraction);
+  EXPECT_TRUE(c.devices.empty());
+}
+
+TEST(Config, ServerKeys) {
+  const DaemonConfig c = parse(R"(
+[server]
+socket = "/tmp/x/gaitd.sock"
+socket_mode = 0o640
+socket_group = "lab"
+tcp = true
+tcp_address = "::1"
+tcp_port = 9000
+max_clients = 8
+client_queue_bytes = 131072
+stuck_timeout_s = 2.5
+request_timeout_s = 3
+shutdown_flush_s = 0
+)");
+  EXPECT_EQ(c.server.socket, "/tmp/x/gaitd.sock");
+  EXPECT_EQ(c.server.socket_mode, 0640u);
+  EXPECT_EQ(c.server.socket_group, "lab");
+  EXPECT_TRUE(c.server.tcp);
+  EXPECT_EQ(c.server.tcp_address, "::1");
+  EXPECT_EQ(c.server.tcp_port, 9000);
+  EXPECT_EQ(c.server.max_clients, 8u);
+  EXPECT_EQ(c.server.client_queue_bytes, 131072u);
+  EXPECT_DOUBLE_EQ(c.server.stuck_timeout_s, 2.5);
+  EXPECT_DOUBLE_EQ(c.server.request_timeout_s, 3.0);
+  EXPECT_DOUBLE_EQ(c.server.shutdown_flush_s, 0.0);
+}
+
+TEST(Config, SocketModeAcceptsQuotedOctal) {
+  EXPECT_EQ(parse("[server]\nsocket_mode = \"0600\"\n").server.socket_mode, 0600u);
+  EXPECT_THAT(error_of("[server]\nsocket_mode = \"rw\"\n"), HasSubstr("server.socket_mode"));
+  EXPECT_THAT(error_of("[server]\nsocket_mode = \"0898\"\n"), HasSubstr("server.socket_mode"));
+  EXPECT_THAT(error_of("[server]\nsocket_mode = 0o1777\n"), HasSubstr("0o777"));
+  EXPECT_THAT(error_of("[server]\nsocket_mode = 0o060\n"), HasSubstr("owner read and write"));
+  EXPECT_THAT(error_of("[server]\nsocket_mode = 1.5\n"), HasSubstr("a float"));
+}
+
+TEST(Config, TcpIsLoopbackOnly) {
+  EXPECT_THAT(error_of("[server]\ntcp_address = \"0.0.0.0\"\n"),
+              HasSubstr("test.toml:2:15: server.tcp_address: must be a loopback address"));
+  EXPECT_THAT(error_of("[server]\ntcp_port = 0\n"), HasSubstr("server.tcp_port: must be between 1 and 65535"));
+  EXPECT_THAT(error_of("[server]\ntcp_port = 70000\n"), HasSubstr("(got 70000)"));
+}
+
+TEST(Config, ServerLimits) {
+  EXPECT_THAT(error_of("[server]\nmax_clients = 0\n"), HasSubstr("server.max_clients"));
+  EXPECT_THAT(error_of("[server]\nmax_clients = 5000\n"), HasSubstr("server.max_clients"));
+  EXPECT_THAT(error_of("[server]\nclient_queue_bytes = 1000\n"), HasSubstr("server.client_queue_bytes"));
+  EXPECT_THAT(error_of("[server]\nstuck_timeout_s = 0\n"), HasSubstr("server.stuck_timeout_s: must be in [0.1, 3600]"));
+  EXPECT_THAT(error_of("[server]\nrequest_timeout_s = -1\n"), HasSubstr("server.request_timeout_s"));
+  EXPECT_THAT(error_of("[server]\nshutdown_flush_s = 61\n"), HasSubstr("server.shutdown_flush_s"));
+  EXPECT_THAT(error_of("[server]\ntcp = \"yes\"\n"), HasSubstr("server.tcp: must be true or false (got a string)"));
+  EXPECT_THAT(error_of("[server]\nsocket = 5\n"), HasSubstr("server.socket: must be a string (got an integer)"));
+  EXPECT_THAT(error_of("[server]\nmax_clients = 2.0\n"), HasSubstr("must be an integer (got a float)"));
+}
+
+TEST(Config, CaptureKeys) {
+  const DaemonConfig c = parse(R"(
+[capture]
+directory = "/data/captures"
+always_on = true
+file_name = "{host}-{seq}-{name}.gaitcap"
+rotate_size_mib = 512
+rotate_interval_s = 3600
+flush_interval_s = 0.5
+)");
+  EXPECT_EQ(c.capture.directory, "/data/captures");
+  EXPECT_TRUE(c.capture.always_on);
+  EXPECT_EQ(c.capture.file_name, "{host}-{seq}-{name}.gaitcap");
+  EXPECT_EQ(c.capture.rotate_size_mib, 512u);
+  EXPECT_DOUBLE_EQ(c.capture.rotate_interval_s, 3600.0);
+  EXPECT_DOUBLE_EQ(c.capture.flush_interval_s, 0.5);
+}
+
+TEST(Config, CaptureRejectsBadValues) {
+  EXPECT_THAT(error_of("[capture]\ndirectory = \"captures\"\n"), HasSubstr("capture.directory: must be an absolute path"));
+  EXPECT_THAT(error_of("[capture]\nfile_name = \"{nmae}.gaitcap\"\n"), HasSubstr("unknown placeholder {nmae}"));
+  EXPECT_THAT(error_of("[capture]\nfile_name = \"a/{name}\"\n"), HasSubstr("without '/'"));
+  EXPECT_THAT(error_of("[capture]\nfile_name = \"{name\"\n"), HasSubstr("'{' without '}'"));
+  EXPECT_THAT(error_of("[capture]\nfile_name = \"\"\n"), HasSubstr("must not be empty"));
+  EXPECT_THAT(error_of("[capture]\nrotate_size_mib = -1\n"), HasSubstr("capture.rotate_size_mib"));
+  EXPECT_THAT(error_of("[capture]\nrotate_interval_s = 0.5\n"), HasSubstr("at least 1 s"));
+  EXPECT_THAT(error_of("[capture]\nflush_interval_s = 0\n"), HasSubstr("capture.flush_interval_s"));
+  EXPECT_THAT(error_of("[capture]\nalways_on = 1\n"), HasSubstr("capture.always_on"));
+}
+
+TEST(Config, LogKeys) {
+  const DaemonConfig c = parse(R"(
+[log]
+level = "warn"
+sink = "stderr"
+[log.components]
+xsens = "debug"
+server = "trace"
+)");
+  EXPECT_EQ(c.log.level, LogLevel::kWarn);
+  EXPECT_EQ(c.log.sink, LogSink::kStderr);
+  EXPECT_EQ(c.log.level_of("xsens"), LogLevel::kDebug);
+  EXPECT_EQ(c.log.level_of("server"), LogLevel::kTrace);
+  EXPECT_EQ(c.log.level_of("pipeline"), LogLevel::kWarn);
+  EXPECT_EQ(parse("[log]\nsink = \"journal\"\n").log.sink, LogSink::kJournal);
+  for (std::string_view level : {"trace", "debug", "info", "warn", "error", "critical", "off"})
+    EXPECT_EQ(log_level_name(parse("[log]\nlevel = \"" + std::string(level) + "\"\n").log.level), level);
+}
+
+TEST(Config, LogRejectsBadValues) {
+  EXPECT_THAT(error_of("[log]\nlevel = \"verbose\"\n"), HasSubstr("log.level: must be one of trace, debug"));
+  EXPECT_THAT(error_of("[log]\nsink = \"syslog\"\n"), HasSubstr("log.sink: must be one of auto, journal, stderr"));
+  EXPECT_THAT(error_of("[log.components]\nxsense = \"debug\"\n"), HasSubstr("unknown key 'log.components.xsense'"));
+  EXPECT_THAT(error_of("[log.components]\nxsens = 3\n"), HasSubstr("log.components.xsens: must be a string"));
+}
+
+TEST(Config, PipelineKeys) {
+  const DaemonConfig c = parse(R"(
+[pipeline]
+methods = ["cms", "msi", "ddi"]
+primary = "ddi"
+axis = "x"
+calib_window_s = 2
+ddi_window_s = 0.2
+saturation_fraction = 0.05
+
+[pipeline.segmentation]
+mode = "fixed"
+margin_s = 0.1
+max_segment_s = 20
+window_s = 4
+onset_sigma = 8
+still_sigma = 3
+end_velocity_fraction = 0.3
+min_speed = 0.005
+rest_sigma = 5
+
+[pipeline.ofi]
+fc = 0.25
+fc_min = 0.02
+fc_max = 4
+grid = 32
+tol = 0.02
+close = 0.2
+beta = 0.15
+cap_factor = 0.2
+)");
+  const core::PipelineConfig& p = c.pipeline;
+  EXPECT_TRUE(p.methods.contains(core::Method::kCms));
+  EXPECT_TRUE(p.methods.contains(core::Method::kMsi));
+  EXPECT_TRUE(p.methods.contains(core::Method::kDdi));
+  EXPECT_FALSE(p.methods.contains(core::Method::kOfi));
+  EXPECT_FALSE(p.methods.contains(core::Method::kLri));
+  EXPECT_EQ(p.primary, core::Method::kDdi);
+  EXPECT_EQ(p.axis, core::Axis::kX);
+  EXPECT_DOUBLE_EQ(p.calib_window_s, 2.0);
+  ASSERT_TRUE(p.ddi_window_s.has_value());
+  EXPECT_DOUBLE_EQ(*p.ddi_window_s, 0.2);
+  EXPECT_DOUBLE_EQ(p.saturation_fraction, 0.05);
+  EXPECT_EQ(p.segmentation.mode, core::SegmentationMode::kFixed);
+  EXPECT_DOUBLE_EQ(p.segmentation.margin_s, 0.1);
+  EXPECT_DOUBLE_EQ(p.segmentation.max_segment_s, 20.0);
+  EXPECT_DOUBLE_EQ(p.segmentation.window_s, 4.0);
+  EXPECT_DOUBLE_EQ(p.segmentation.onset_sigma, 8.0);
+  EXPECT_DOUBLE_EQ(p.segmentation.still_sigma, 3.0);
+  EXPECT_DOUBLE_EQ(p.segmentation.end_velocity_fraction, 0.3);
+  EXPECT_DOUBLE_EQ(p.segmentation.min_speed, 0.005);
+  EXPECT_DOUBLE_EQ(p.segmentation.rest_sigma, 5.0);
+  ASSERT_TRUE(p.ofi.fc.has_value());
+  EXPECT_DOUBLE_EQ(*p.ofi.fc, 0.25);
+  EXPECT_DOUBLE_EQ(p.ofi.fc_min, 0.02);
+  EXPECT_DOUBLE_EQ(p.ofi.fc_max, 4.0);
+  EXPECT_EQ(p.ofi.grid, 32);
+  EXPECT_DOUBLE_EQ(p.ofi.tol, 0.02);
+  EXPECT_DOUBLE_EQ(p.ofi.close, 0.2);
+  EXPECT_DOUBLE_EQ(p.ofi.beta, 0.15);
+  EXPECT_DOUBLE_EQ(p.ofi.cap_factor, 0.2);
+}
+
+TEST(Config, PipelineMethodsForms) {
+  EXPECT_EQ(parse("[pipeline]\nmethods = \"all\"\n").pipeline.methods, core::MethodSet::all());
+  EXPECT_EQ(parse("[pipeline]\nmethods = [\"all\"]\n").pipeline.methods, core::MethodSet::all());
+  const auto lra = parse("[pipeline]\nmethods = [\"lra\"]\nprimary = \"lra\"\n").pipeline;
+  EXPECT_TRUE(lra.methods.contains(core::Method::kLra));
+  EXPECT_EQ(lra.primary, core::Method::kLra);
+  for (core::Method m : {core::Method::kMsi, core::Method::kOfi, core::Method::kDdi}) {
+    const std::string name(core::method_name(m));
+    EXPECT_EQ(parse("[pipeline]\nmethods = [\"" + name + "\"]\nprimary = \"" + name + "\"\n").pipeline.primary, m);
+  }
+  for (const char* axis : {"y", "z"}) EXPECT_EQ(error_of("[pipeline]\naxis = \"" + std::string(axis) + "\"\n"), "");
+  EXPECT_EQ(parse("[pipeline.segmentation]\nmode = \"marks\"\n").pipeline.segmentation.mode, core::SegmentationMode::kMarks);
+}
+
+TEST(Config, PipelineRejectsBadValues) {
+  EXPECT_THAT(error_of("[pipeline]\nmethods = [\"cms\", \"kalman\"]\nprimary = \"cms\"\n"),
+              HasSubstr("test.toml:2:19: pipeline.methods: unknown method \"kalman\""));
+  EXPECT_THAT(error_of("[pipeline]\nmethods = []\n"), HasSubstr("pipeline.methods: must name at least one method"));
+  EXPECT_THAT(error_of("[pipeline]\nmethods = [\"msi\", \"msi\"]\n"), HasSubstr("twice"));
+  EXPECT_THAT(error_of("[pipeline]\nmethods = [1]\n"), HasSubstr("pipeline.methods"));
+  EXPECT_THAT(error_of("[pipeline]\nmethods = 3\n"), HasSubstr("pipeline.methods"));
+  EXPECT_THAT(error_of("[pipeline]\nmethods = [\"cms\"]\n"),
+              HasSubstr("pipeline.primary: method \"msi\" is not in pipeline.methods"));
+  EXPECT_THAT(error_of("[pipeline]\nprimary = \"best\"\n"), HasSubstr("pipeline.primary: unknown method"));
+  EXPECT_THAT(error_of("[pipeline]\naxis = \"up\"\n"), HasSubstr("pipeline.axis: must be one of x, y, z"));
+  EXPECT_THAT(error_of("[pipeline]\ncalib_window_s = 0\n"), HasSubstr("pipeline.calib_window_s"));
+  EXPECT_THAT(error_of("[pipeline]\nddi_window_s = 0\n"), HasSubstr("pipeline.ddi_window_s: must be in (0, 60]"));
+  EXPECT_THAT(error_of("[pipeline]\nddi_window_s = 5\n"), HasSubstr("twice the window"));
+  EXPECT_THAT(error_of("[pipeline]\nsaturation_fraction = 0.5\n"), HasSubstr("pipeline.saturation_fraction"));
+  EXPECT_THAT(error_of("[pipeline]\nsaturation_fraction = nan\n"), HasSubstr("finite"));
+  EXPECT_THAT(error_of("[pipeline]\nsegmentation = 1\n"), HasSubstr("pipeline.segmentation: must be a table"));
+}
+
+TEST(Config, SegmentationRejectsBadValues) {
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmode = \"gait\"\n"), HasSubstr("pipeline.segmentation.mode"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmargin_s = -0.01\n"), HasSubstr("pipeline.segmentation.margin_s"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmargin_s = 1\nmax_segment_s = 2\n"), HasSubstr("twice the margin"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmax_segment_s = 0\n"), HasSubstr("pipeline.segmentation.max_segment_s"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmax_segment_s = 1000\n"), HasSubstr("[0.1, 120]"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nwindow_s = 0\n"), HasSubstr("pipeline.segmentation.window_s"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nwindow_s = 9\n"), HasSubstr("must not exceed max_segment_s"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nonset_sigma = 0\n"), HasSubstr("onset_sigma"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nstill_sigma = 7\n"), HasSubstr("must not exceed onset_sigma"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nend_velocity_fraction = 1\n"), HasSubstr("end_velocity_fraction"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmin_speed = -1\n"), HasSubstr("min_speed"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nrest_sigma = 0\n"), HasSubstr("rest_sigma"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmargin = 0.1\n"), HasSubstr("unknown key 'pipeline.segmentation.margin'"));
+}
+
+TEST(Config, OfiRejectsBadValues) {
+  EXPECT_THAT(error_of("[pipeline.ofi]\nfc = 0\n"), HasSubstr("pipeline.ofi.fc"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\nfc_min = 6\n"), HasSubstr("pipeline.ofi.fc_max: must be greater than fc_min"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\nfc_max = -1\n"), HasSubstr("pipeline.ofi.fc_max"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\ngrid = 1\n"), HasSubstr("pipeline.ofi.grid"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\ntol = 1\n"), HasSubstr("pipeline.ofi.tol"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\nclose = 0\n"), HasSubstr("pipeline.ofi.close"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\nbeta = 0\n"), HasSubstr("pipeline.ofi.beta"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\ncap_factor = -0.1\n"), HasSubstr("pipeline.ofi.cap_factor"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\nfc = \"auto\"\n"), HasSubstr("pipeline.ofi.fc: must be a number (got a string)"));
+}
+
+TEST(Config, DeviceKeys) {
+  const DaemonConfig c = parse(R"(
+[[device]]
+driver = "xsens-mti"
+port = "/dev/ttyUSB0"
+name = "pelvis"
+rate_hz = 400
+sensors = ["acc", "gyr"]
+baud = 921600
+output = "mtdata2"
+
+[[device]]
+driver = "shimmer3"
+port = "usb:0403:d38b:SH123"
+name = "shank.left"
+wr_range_g = 16
+
+[[device]]
+driver = "shimmer3"
+port = "emulate:paper:exp3,profile=ls"
+)");
+  ASSERT_EQ(c.devices.size(), 3u);
+  const drivers::DeviceConfig& x = c.devices[0];
+  EXPECT_EQ(x.driver, "xsens-mti");
+  EXPECT_EQ(x.port, "/dev/ttyUSB0");
+  EXPECT_EQ(x.name, "pelvis");
+  EXPECT_DOUBLE_EQ(x.rate_hz, 400.0);
+  EXPECT_EQ(x.sensors, (std::vector<std::string>{"acc", "gyr"}));
+  EXPECT_EQ(x.baud, 921600u);
+  EXPECT_EQ(x.output, "mtdata2");
+  const drivers::DeviceConfig& s = c.devices[1];
+  EXPECT_EQ(s.driver, "shimmer3");
+  EXPECT_EQ(s.port, "usb:0403:d38b:SH123");
+  EXPECT_DOUBLE_EQ(s.wr_range_g, 16.0);
+  EXPECT_EQ(s.output, "auto");
+  const drivers::DeviceConfig& e = c.devices[2];
+  EXPECT_EQ(e.port, "emulate:paper:exp3,profile=ls");
+  EXPECT_EQ(e.name, "");
+  EXPECT_DOUBLE_EQ(e.rate_hz, 0.0);
+  EXPECT_TRUE(e.sensors.empty());
+  EXPECT_DOUBLE_EQ(e.wr_range_g, 8.0);
+  EXPECT_EQ(e.baud, 0u);
+  EXPECT_EQ(parse("[[device]]\ndriver = \"xsens-mti\"\n").devices[0].port, "auto");
+}
+
+TEST(Config, DeviceRejectsBadValues) {
+  const std::string head = "[[device]]\ndriver = \"shimmer3\"\n";
+  EXPECT_THAT(error_of("[[device]]\nport = \"auto\"\n"), HasSubstr("device[0].driver: is required"));
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"mti\"\n"), HasSubstr("test.toml:2:10: device[0].driver: must be one of xsens-mti, shimmer3"));
+  EXPECT_THAT(error_of(head + "port = \"COM3\"\n"), HasSubstr("device[0].port: must be a device path"));
+  EXPECT_THAT(error_of(head + "port = \"\"\n"), HasSubstr("device[0].port: must not be empty"));
+  EXPECT_THAT(error_of(head + "port = \"usb:403:d38b\"\n"), HasSubstr("usb:VID:PID[:SERIAL]"));
+  EXPECT_THAT(error_of(head + "port = \"usb:0403\"\n"), HasSubstr("usb:VID:PID[:SERIAL]"));
+  EXPECT_THAT(error_of(head + "port = \"usb:0403:d38b:\"\n"), HasSubstr("usb:VID:PID[:SERIAL]"));
+  EXPECT_THAT(error_of(head + "port = \"emulate:\"\n"), HasSubstr("needs a scenario"));
+  EXPECT_THAT(error_of(head + "name = \"a/b\"\n"), HasSubstr("device[0].name"));
+  EXPECT_THAT(error_of(head + "name = \"\"\n"), HasSubstr("device[0].name"));
+  EXPECT_THAT(error_of(head + "rate_hz = -1\n"), HasSubstr("device[0].rate_hz"));
+  EXPECT_THAT(error_of(head + "rate_hz = 20000\n"), HasSubstr("device[0].rate_hz"));
+  EXPECT_THAT(error_of(head + "sensors = \"accel_ln\"\n"), HasSubstr("device[0].sensors: must be an array of strings"));
+  EXPECT_THAT(error_of(head + "sensors = [\"accel_ln\", 2]\n"), HasSubstr("an element is an integer"));
+  EXPECT_THAT(error_of(head + "sensors = [\"accel_ln\", \"accel_ln\"]\n"), HasSubstr("twice"));
+  EXPECT_THAT(error_of(head + "sensors = [\"acc el\"]\n"), HasSubstr("sensor names"));
+  EXPECT_THAT(error_of(head + "wr_range_g = 6\n"), HasSubstr("device[0].wr_range_g: must be 2, 4, 8 or 16"));
+  EXPECT_THAT(error_of(head + "wr_range_g = 32\n"), HasSubstr("device[0].wr_range_g"));
+  EXPECT_THAT(error_of(head + "baud = 12345\n"), HasSubstr("device[0].baud: must be 0 (detect) or a standard rate"));
+  EXPECT_THAT(error_of(head + "output = \"legacy\"\n"), HasSubstr("device[0].output: applies to driver \"xsens-mti\" only"));
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"xsens-mti\"\nwr_range_g = 4\n"), HasSubstr("applies to driver \"shimmer3\" only"));
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"xsens-mti\"\noutput = \"mtdata\"\n"), HasSubstr("must be one of auto, mtdata2, legacy"));
+  EXPECT_THAT(error_of(head + "speed = 1\n"), HasSubstr("test.toml:3:1: unknown key 'device[0].speed'"));
+  EXPECT_THAT(error_of("[device]\ndriver = \"shimmer3\"\n"), HasSubstr("device: must be written as [[device]] tables"));
+}
+
+TEST(Config, DevicesMustNotCollide) {
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"shimmer3\"\nname = \"a\"\n[[device]]\ndriver = \"xsens-mti\"\nname = \"a\"\n"),
+              HasSubstr("test.toml:6:8: device[1].name: \"a\" is used by another device"));
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"shimmer3\"\nport = \"/dev/rfcomm0\"\n"
+                       "[[device]]\ndriver = \"shimmer3\"\nport = \"/dev/rfcomm0\"\n"),
+              HasSubstr("device[1].port: \"/dev/rfcomm0\" is used by another device"));
+  // Emulators and auto-detection may repeat.
+  EXPECT_EQ(parse("[[device]]\ndriver = \"shimmer3\"\nport = \"emulate:walk\"\n"
+                  "[[device]]\ndriver = \"shimmer3\"\nport = \"emulate:walk\"\n")
+                .devices.size(),
+            2u);
+}
+
+TEST(Config, UnknownKeysNameKeyAndLine) {
+  EXPECT_THAT(error_of("[server]\nmax_client = 3\n"),
+              HasSubstr("test.toml:2:1: unknown key 'server.max_client' (known in [server]: socket, socket_mode"));
+  EXPECT_THAT(error_of("[servers]\n"), HasSubstr("unknown key 'servers'"));
+  EXPECT_THAT(error_of("verbose = true\n"), HasSubstr("test.toml:1:1: unknown key 'verbose'"));
+  EXPECT_THAT(error_of("[pipeline]\nofi_fc = 0.2\n"), HasSubstr("unknown key 'pipeline.ofi_fc'"));
+  EXPECT_THAT(error_of("server = 1\n"), HasSubstr("server: must be a table"));
+}
+
+TEST(Config, SyntaxErrorNamesFileAndLine) {
+  EXPECT_THAT(error_of("[server]\nmax_clients = = 3\n"), HasSubstr("test.toml:2:"));
+  EXPECT_THAT(error_of("[server\n"), HasSubstr("test.toml:1:"));
+}
+
+class ConfigFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("gaitd-config-test-" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+};
+
+TEST_F(ConfigFileTest, LoadsFileAndNamesItInErrors) {
+  const auto good = dir_ / "good.toml";
+  std::ofstream(good) << "[server]\nmax_clients = 3\n";
+  const DaemonConfig c = load_config(good);
+  EXPECT_EQ(c.server.max_clients, 3u);
+  EXPECT_EQ(c.source, good.string());
+
+  const auto bad = dir_ / "bad.toml";
+  std::ofstream(bad) << "[server]\n\nmax_clients = 0\n";
+  try {
+    load_config(bad);
+    FAIL() << "no error for max_clients = 0";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(bad.string() + ":3:15: server.max_clients"));
+  }
+}
+
+TEST_F(ConfigFileTest, MissingExplicitFileIsAFileError) {
+  EXPECT_THROW(load_config(dir_ / "absent.toml"), ConfigFileError);
+  // A directory cannot be read as a file either.
+  EXPECT_THROW(load_config_file(dir_), ConfigFileError);
+}
+
+TEST_F(ConfigFileTest, ShippedExampleParses) {
+  const char* src = std::getenv("GAITD_SOURCE_DIR");
+  if (src == nullptr) GTEST_SKIP() << "GAITD_SOURCE_DIR not set (run through ctest)";
+  const DaemonConfig c = load_config_file(std::filesystem::path(src) / "systemd" / "gaitd.toml");
+  EXPECT_EQ(c.server.socket_mode, 0660u);
+}
+
+TEST(CaptureName, ExpandsPlaceholders) {
+  // 2024-03-05 06:07:08 UTC
+  EXPECT_EQ(expand_capture_name("{date}T{time}Z-{name}.gaitcap", "trial1", 1709618828, "lab", 7),
+            "20240305T060708Z-trial1.gaitcap");
+  EXPECT_EQ(expand_capture_name("{host}-{seq}-{name}", "", 0, "lab-pc", 12), "lab-pc-0012-session");
+  EXPECT_EQ(expand_capture_name("{name}", "../../etc/x", 0, "h", 0), ".._.._etc_x");
+}
+
+}  // namespace
+}  // namespace gaitd::daemon
