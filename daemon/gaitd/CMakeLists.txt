@@ -1,10 +1,14 @@
-# gaitd_daemon: the service's parts as a library (tests and gaitctl link it).
+# gaitd: the service. Everything except main.cpp goes into gaitd_daemon, which the tests and gaitctl
+# link. Sources are globbed so the device manager, pipeline host, recorder and replay source join
+# the library by appearing in this folder.
 include(GNUInstallDirs)
-add_library(gaitd_daemon STATIC
-  config.cpp cli_options.cpp socket_path.cpp logging.cpp notify.cpp
-  device_link.cpp
-  device_manager.cpp
-)
+file(GLOB daemon_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM daemon_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_library(gaitd_daemon STATIC ${daemon_sources})
 target_link_libraries(gaitd_daemon
   PUBLIC gaitd_core gaitd_drivers gaitd_proto gaitd_warnings Boost::headers spdlog::spdlog
          tomlplusplus::tomlplusplus CLI11::CLI11 PkgConfig::libsystemd Threads::Threads)
+
+add_executable(gaitd main.cpp)
+target_link_libraries(gaitd PRIVATE gaitd_daemon gaitd_warnings)
+install(TARGETS gaitd RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})

@@ -1,0 +1,178 @@
+#include "daemon/gaitd/app.hpp"
+
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <system_error>
+
+#include "daemon/gaitd/logging.hpp"
+#include "daemon/gaitd/socket_path.hpp"
+#include "gaitd_version.hpp"
+
+namespace gaitd::daemon {
+namespace {
+
+std::shared_ptr<spdlog::logger> log() { return component_logger("daemon"); }
+
+// How often STATUS= is refreshed; systemctl status shows it.
+constexpr std::chrono::seconds kStatusPeriod{2};
+
+}  // namespace
+
+App::App(DaemonConfig config, RunOptions options, std::unique_ptr<Backend> backend)
+    : config_(std::move(config)),
+      options_(std::move(options)),
+      backend_(std::move(backend)),
+      notifier_(Notifier::from_environment()),
+      signals_(io_, SIGTERM, SIGINT),
+      watchdog_timer_(io_),
+      status_timer_(io_) {
+  const SocketEnvironment env = SocketEnvironment::current();
+  socket_path_ = daemon_socket_path(options_.socket, config_.server.socket, env);
+  const bool explicit_path = !options_.socket.empty() || !env.gaitd_socket.empty() || !config_.server.socket.empty();
+  server_ = std::make_unique<Server>(io_, config_.server, socket_path_, explicit_path, backend_.get());
+}
+
+App::~App() {
+  if (backend_) backend_->stop();
+  server_.reset();
+}
+
+int App::run() {
+  log()->info("gaitd {} starting (configuration: {})", kRelease, config_.source);
+  if (auto opened = server_->open(); !opened) {
+    log()->critical("{}", opened.error().message);
+    return 1;
+  }
+  if (backend_) {
+    if (auto started = backend_->start(*server_); !started) {
+      log()->critical("{}", started.error().message);
+      backend_->stop();
+      server_.reset();  // removes the socket file
+      return 1;
+    }
+  }
+  signals_.async_wait([this](const boost::system::error_code& ec, int signal) {
+    if (!ec) shutdown(signal == SIGTERM ? "SIGTERM" : "SIGINT");
+  });
+  notifier_.ready(status_line());
+  if (auto period = notifier_.watchdog_period()) {
+    log()->debug("watchdog: pinging every {} ms", period->count() / 1000);
+    notifier_.watchdog();
+    schedule_watchdog();
+  }
+  schedule_status();
+  log()->info("ready: {}", status_line());
+  io_.run();
+  log()->info("stopped");
+  return 0;
+}
+
+void App::request_stop() {
+  asio::post(io_, [this] { shutdown("stop requested"); });
+}
+
+void App::shutdown(const char* why) {
+  if (stopping_) return;
+  stopping_ = true;
+  log()->info("stopping ({})", why);
+  notifier_.stopping();
+  signals_.cancel();
+  status_timer_.cancel();
+  // The backend goes first so its last objects are still delivered; the watchdog keeps running
+  // until the server has flushed.
+  if (backend_) backend_->stop();
+  server_->stop([this] {
+    watchdog_timer_.cancel();
+    io_.stop();
+  });
+}
+
+void App::schedule_watchdog() {
+  const auto period = *notifier_.watchdog_period();
+  watchdog_timer_.expires_after(period);
+  watchdog_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (ec) return;
+    notifier_.watchdog();
+    schedule_watchdog();
+  });
+}
+
+void App::schedule_status() {
+  status_timer_.expires_after(kStatusPeriod);
+  status_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (ec || stopping_) return;
+    notifier_.status(status_line());
+    schedule_status();
+  });
+}
+
+std::string App::status_line() const {
+  std::string s;
+  if (backend_) {
+    const BackendSummary b = backend_->summary();
+    s = std::to_string(b.devices) + (b.devices == 1 ? " device" : " devices") + " (" + std::to_string(b.streaming) +
+        " streaming), " + std::to_string(b.streams) + (b.streams == 1 ? " stream" : " streams");
+    if (b.recording) s += ", recording";
+  } else {
+    s = "no devices";
+  }
+  const std::size_t clients = server_->clients();
+  s += ", " + std::to_string(clients) + (clients == 1 ? " client" : " clients");
+  return s;
+}
+
+int gaitd_main(int argc, const char* const* argv) {
+  // Writes to a vanished client must fail with EPIPE, not kill the daemon.
+  std::signal(SIGPIPE, SIG_IGN);
+  CommandLine command_line = parse_command_line(argc, argv);
+  if (const auto* exit = std::get_if<CommandLineExit>(&command_line)) {
+    std::fputs(exit->out.c_str(), stdout);
+    std::fputs(exit->err.c_str(), stderr);
+    return exit->code;
+  }
+  RunOptions options = std::get<RunOptions>(std::move(command_line));
+
+  DaemonConfig config;
+  try {
+    config = load_config(options.config);
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "gaitd: %s\n", e.what());
+    return 2;
+  } catch (const ConfigFileError& e) {
+    std::fprintf(stderr, "gaitd: --config: %s\n", e.what());
+    return 3;
+  }
+  if (options.replay) {
+    std::ifstream probe(*options.replay, std::ios::binary);
+    std::error_code ec;
+    if (!probe || std::filesystem::is_directory(*options.replay, ec)) {
+      std::fprintf(stderr, "gaitd: --replay: cannot read capture %s\n", options.replay->c_str());
+      return 3;
+    }
+  }
+  if (options.record) {
+    std::error_code ec;
+    if (std::filesystem::exists(*options.record, ec) && !std::filesystem::is_directory(*options.record, ec)) {
+      std::fprintf(stderr, "gaitd: --record: %s exists and is not a directory\n", options.record->c_str());
+      return 2;
+    }
+  }
+
+  init_logging(config.log, options.log_level, use_journal(config.log.sink, options.foreground, LogEnvironment::current()));
+  try {
+    auto backend = make_backend(config, options);
+    if (!backend) {
+      log()->critical("{}", backend.error().message);
+      return 1;
+    }
+    App app(std::move(config), std::move(options), std::move(*backend));
+    return app.run();
+  } catch (const std::exception& e) {
+    log()->critical("{}", e.what());
+    return 1;
+  }
+}
+
+}  // namespace gaitd::daemon

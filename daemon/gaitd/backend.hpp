@@ -1,0 +1,92 @@
+#pragma once
+// The boundary between the service shell (server, App) and what produces data: the device
+// manager, pipeline host, recorder and replay source. App owns one Backend (or none: then gaitd
+// serves VERSION, ping, stats and an empty device list).
+//
+// Threads: start(), stop(), handle() and the snapshot calls run on the server thread. The backend
+// publishes from its own threads through EventSink, which is thread-safe and never blocks.
+#include <cstddef>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/expected.hpp"
+#include "core/result.hpp"
+#include "proto/messages/classes.hpp"
+#include "proto/messages/request.hpp"
+#include "proto/messages/state.hpp"
+
+namespace gaitd::daemon {
+
+struct DaemonConfig;
+struct RunOptions;
+
+// A closed segment's profile, owned, so each client can receive its own decimation
+// (watch "profile": N). Encoded on the server thread with proto::encode_segment.
+struct SegmentProfileData {
+  core::SegmentEventInfo event;
+  std::optional<proto::WallTime> time;
+  double t0 = 0.0;
+  double dt = 0.0;
+  std::vector<double> acc;
+  std::vector<double> velocity;
+  std::vector<double> position;
+};
+
+// One object for the clients, encoded once by its producer (proto/messages/encode.hpp).
+struct Event {
+  proto::ServerClass cls = proto::ServerClass::kDistance;
+  // The stream the object belongs to, matched against each client's watch globs. Empty: not tied
+  // to one stream (DEVICE, RECORD); every client watching the class receives it.
+  std::string stream;
+  std::string line;  // the complete line, '\n' included
+  // SEGMENT closed only (may be null): clients watching with a profile get it re-encoded.
+  std::shared_ptr<const SegmentProfileData> profile;
+};
+
+class EventSink {
+ public:
+  virtual ~EventSink() = default;
+  // Thread-safe, lock-free, never blocks. False when the event was dropped because the hand-off
+  // to the server thread is full or the server stopped; the sink counts drops (STATS, log), the
+  // caller may count them too (PipelineCounters::dropped_results).
+  virtual bool publish(Event event) = 0;
+  // Thread-safe: whether any client watches this class now. Lets the pipeline skip building
+  // SAMPLE lines nobody reads.
+  virtual bool watched(proto::ServerClass cls) const = 0;
+};
+
+// Counts the server's STATUS= line and logs use.
+struct BackendSummary {
+  std::size_t devices = 0;
+  std::size_t streaming = 0;  // devices in DeviceStatus::kStreaming
+  std::size_t streams = 0;
+  bool recording = false;
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  // Starts devices, pipeline and recorder; keeps `sink` until stop(). An error aborts start-up
+  // (gaitd exits 1 with the message).
+  virtual Expected<void> start(EventSink& sink) = 0;
+  // Stops and joins everything; no publish() after it returns. Idempotent.
+  virtual void stop() = 0;
+  // devices, mark, calibrate and record requests (watch, stats and ping are the server's): the
+  // one reply line for the client, an ERROR line (proto::encode_error) on failure. Must not block
+  // for long: it runs on the server thread.
+  virtual std::string handle(const proto::Request& request) = 0;
+  // Names of the streams that exist now (WATCH "matched", mark/calibrate selection).
+  virtual std::vector<std::string> stream_names() const = 0;
+  // Adds the device and pipeline counters to a STATS reply.
+  virtual void fill_stats(proto::StatsState& stats) const = 0;
+  virtual BackendSummary summary() const = 0;
+};
+
+// The backend for this run, built from the configuration and the command line (--simulate,
+// --replay, --record, [[device]] tables). nullptr when there is nothing to run: no device
+// configured and neither --simulate nor --replay given. Defined in backend_factory.cpp.
+Expected<std::unique_ptr<Backend>> make_backend(const DaemonConfig& config, const RunOptions& options);
+
+}  // namespace gaitd::daemon

@@ -1,0 +1,405 @@
+#include "daemon/gaitd/client_session.hpp"
+
+#include <sys/socket.h>
+
+#include <chrono>
+
+#include "daemon/gaitd/logging.hpp"
+#include "daemon/gaitd/server.hpp"
+#include "gaitd_version.hpp"
+#include "proto/messages/encode.hpp"
+#include "proto/protocol_version.hpp"
+
+namespace gaitd::daemon {
+namespace {
+
+std::int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+std::chrono::steady_clock::duration seconds(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
+
+// One write gathers at most this much, so one client's backlog does not monopolise the thread.
+constexpr std::size_t kMaxBatchMessages = 64;
+constexpr std::size_t kMaxBatchBytes = 256 * 1024;
+
+bool is_error_line(std::string_view line) { return line.rfind(R"({"class":"ERROR")", 0) == 0; }
+
+}  // namespace
+
+std::string_view close_reason_name(CloseReason reason) {
+  switch (reason) {
+    case CloseReason::kPeerClosed: return "closed by the client";
+    case CloseReason::kIoError: return "I/O error";
+    case CloseReason::kTooLong: return "request line too long";
+    case CloseReason::kTimeout: return "request line not finished in time";
+    case CloseReason::kQueueFull: return "send queue full";
+    case CloseReason::kStuck: return "client stopped reading";
+    case CloseReason::kServerStop: return "server stopping";
+  }
+  return "?";
+}
+
+ClientSession::ClientSession(Server& server, Socket socket, std::uint64_t id, const ServerConfig& config,
+                             std::string peer)
+    : server_(server),
+      socket_(std::move(socket)),
+      id_(id),
+      config_(config),
+      peer_(std::move(peer)),
+      connected_ns_(steady_ns()),
+      request_timer_(socket_.get_executor()),
+      stuck_timer_(socket_.get_executor()),
+      drain_timer_(socket_.get_executor()) {
+  boost::system::error_code ec;
+  const auto local = socket_.local_endpoint(ec);
+  if (!ec && local.protocol().family() == AF_UNIX) {
+    ucred cred{};
+    socklen_t len = sizeof cred;
+    if (::getsockopt(socket_.native_handle(), SOL_SOCKET, SO_PEERCRED, &cred, &len) == 0) pid_ = cred.pid;
+  }
+  partial_.reserve(1024);
+}
+
+void ClientSession::start() {
+  enqueue(std::make_shared<const std::string>(proto::encode_version(kRelease)), proto::ServerClass::kVersion,
+          Priority::kMust);
+  start_read();
+}
+
+void ClientSession::set_watch(const proto::WatchRequest& watch) {
+  watch_ = watch;
+  watching_ = true;
+  sample_counts_.clear();
+}
+
+bool ClientSession::wants(const Event& event) const {
+  if (state_ != State::kOpen || !watching()) return false;
+  if (!watch_.classes.contains(event.cls)) return false;
+  return event.stream.empty() || watch_.streams.matches(event.stream);
+}
+
+void ClientSession::deliver(const Event& event, const std::shared_ptr<const std::string>& line,
+                            const std::shared_ptr<const std::string>& profile_line) {
+  if (!wants(event)) return;
+  if (event.cls == proto::ServerClass::kSample && watch_.sample_decimation > 1) {
+    auto it = sample_counts_.find(event.stream);
+    if (it == sample_counts_.end()) it = sample_counts_.emplace(event.stream, 0u).first;
+    if (it->second++ % watch_.sample_decimation != 0) return;
+  }
+  const auto& chosen = profile_line && watch_.profile_points > 0 ? profile_line : line;
+  Priority priority = Priority::kLossy;
+  if (event.cls == proto::ServerClass::kSample) priority = Priority::kSample;
+  if (event.cls == proto::ServerClass::kDistance) priority = Priority::kMust;
+  enqueue(chosen, event.cls, priority);
+}
+
+void ClientSession::reply(std::string line, bool is_error) {
+  if (is_error) ++errors_;
+  // Replies are owed: exactly one per request (PROTOCOL.md), so they are never dropped.
+  enqueue(std::make_shared<const std::string>(std::move(line)),
+          is_error ? proto::ServerClass::kError : proto::ServerClass::kPong, Priority::kMust);
+}
+
+void ClientSession::enqueue(std::shared_ptr<const std::string> line, proto::ServerClass cls, Priority priority) {
+  if (state_ != State::kOpen) return;
+  const std::size_t limit = config_.client_queue_bytes;
+  const std::size_t size = line->size();
+  if (queued_bytes_ + size > limit) {
+    if (priority == Priority::kSample) {
+      count_drop(cls, 1);
+      return;
+    }
+    make_room(size);
+    if (queued_bytes_ + size > limit) {
+      if (priority == Priority::kMust) {
+        close(CloseReason::kQueueFull, std::string("its send queue cannot take a ") +
+                                           std::string(proto::class_name(cls)) + " object");
+        return;
+      }
+      count_drop(cls, 1);
+      return;
+    }
+  }
+  queue_.push_back(Outgoing{std::move(line), cls});
+  queued_bytes_ += size;
+  update_congestion();
+  start_write();
+}
+
+void ClientSession::count_drop(proto::ServerClass cls, std::uint64_t count) {
+  if (count == 0) return;
+  if (cls == proto::ServerClass::kSample) {
+    dropped_samples_ += count;
+    overflow_samples_ += count;
+  } else {
+    dropped_other_ += count;
+    overflow_other_ += count;
+  }
+  // One OVERFLOW placeholder at a time; it is encoded with the counts as they are when it is sent.
+  // It does not count against the bound: it is small, and the client must learn of the loss.
+  if (!overflow_queued_) {
+    queue_.push_back(Outgoing{nullptr, proto::ServerClass::kOverflow});
+    overflow_queued_ = true;
+  }
+  enter_congestion();
+  start_write();
+}
+
+void ClientSession::make_room(std::size_t bytes) {
+  const std::size_t limit = config_.client_queue_bytes;
+  if (bytes > limit) return;
+  // Mark the oldest queued SAMPLE objects until enough is freed, then compact once.
+  std::uint64_t dropped = 0;
+  for (Outgoing& o : queue_) {
+    if (queued_bytes_ + bytes <= limit) break;
+    if (o.cls == proto::ServerClass::kSample && o.line) {
+      queued_bytes_ -= o.line->size();
+      o.line.reset();
+      ++dropped;
+    }
+  }
+  if (dropped == 0) return;
+  std::erase_if(queue_, [](const Outgoing& o) { return o.cls == proto::ServerClass::kSample && !o.line; });
+  count_drop(proto::ServerClass::kSample, dropped);
+}
+
+void ClientSession::enter_congestion() {
+  if (congested_) return;
+  congested_ = true;
+  const std::uint64_t generation = ++stuck_generation_;
+  stuck_timer_.expires_after(seconds(config_.stuck_timeout_s));
+  stuck_timer_.async_wait([self = shared_from_this(), generation](const boost::system::error_code& ec) {
+    if (ec || generation != self->stuck_generation_ || !self->congested_ || self->state_ == State::kClosed) return;
+    self->close(CloseReason::kStuck,
+                "send queue congested for more than " + std::to_string(self->config_.stuck_timeout_s) + " s");
+  });
+}
+
+void ClientSession::update_congestion() {
+  const std::size_t limit = config_.client_queue_bytes;
+  if (!congested_ && queued_bytes_ > limit / 2) {
+    enter_congestion();
+  } else if (congested_ && queued_bytes_ <= limit / 4) {
+    congested_ = false;
+    ++stuck_generation_;
+    stuck_timer_.cancel();
+    if (read_paused_) {
+      read_paused_ = false;
+      start_read();
+    }
+  }
+}
+
+void ClientSession::start_write() {
+  if (writing_ || queue_.empty() || state_ == State::kClosed) return;
+  in_flight_.clear();
+  buffers_.clear();
+  std::size_t batch = 0;
+  while (!queue_.empty() && in_flight_.size() < kMaxBatchMessages && batch < kMaxBatchBytes) {
+    Outgoing& next = queue_.front();
+    if (!next.line) {
+      proto::OverflowCounts counts;
+      counts.samples = overflow_samples_;
+      counts.other = overflow_other_;
+      counts.total_samples = dropped_samples_;
+      counts.total_other = dropped_other_;
+      next.line = std::make_shared<const std::string>(proto::encode_overflow(counts, std::chrono::system_clock::now()));
+      queued_bytes_ += next.line->size();
+      overflow_samples_ = 0;
+      overflow_other_ = 0;
+      overflow_queued_ = false;
+    }
+    batch += next.line->size();
+    in_flight_.push_back(std::move(next.line));
+    queue_.pop_front();
+  }
+  for (const auto& line : in_flight_) buffers_.push_back(asio::buffer(*line));
+  writing_ = true;
+  asio::async_write(socket_, buffers_, [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
+    self->on_written(ec, n);
+  });
+}
+
+void ClientSession::on_written(const boost::system::error_code& ec, std::size_t bytes) {
+  writing_ = false;
+  std::size_t written = 0;
+  for (const auto& line : in_flight_) written += line->size();
+  queued_bytes_ -= written;
+  if (state_ == State::kClosed) return;
+  if (ec) {
+    const bool peer = ec == asio::error::broken_pipe || ec == asio::error::connection_reset;
+    close(peer ? CloseReason::kPeerClosed : CloseReason::kIoError, ec.message());
+    return;
+  }
+  messages_ += in_flight_.size();
+  bytes_ += bytes;
+  in_flight_.clear();
+  update_congestion();
+  if (!queue_.empty()) {
+    start_write();
+  } else if (state_ == State::kDraining) {
+    close(finish_reason_, "");
+  }
+}
+
+void ClientSession::start_read() {
+  if (state_ != State::kOpen || reading_) return;
+  if (congested_) {
+    // Backpressure: a client that does not read its replies stops being read.
+    read_paused_ = true;
+    return;
+  }
+  reading_ = true;
+  socket_.async_read_some(asio::buffer(read_buffer_),
+                          [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
+                            self->on_read(ec, n);
+                          });
+}
+
+void ClientSession::on_read(const boost::system::error_code& ec, std::size_t bytes) {
+  reading_ = false;
+  if (state_ != State::kOpen) return;
+  if (ec) {
+    if (ec == asio::error::eof) {
+      // The client closed its side: what it asked for is still delivered, then we close.
+      finish("", config_.stuck_timeout_s, CloseReason::kPeerClosed);
+    } else {
+      const bool peer = ec == asio::error::connection_reset || ec == asio::error::broken_pipe;
+      close(peer ? CloseReason::kPeerClosed : CloseReason::kIoError, ec.message());
+    }
+    return;
+  }
+  std::string_view chunk(read_buffer_.data(), bytes);
+  while (!chunk.empty() && state_ == State::kOpen) {
+    const std::size_t newline = chunk.find('\n');
+    const std::size_t piece = newline == std::string_view::npos ? chunk.size() : newline;
+    // kMaxLineBytes counts the newline (PROTOCOL.md "Framing").
+    if (partial_.size() + piece + 1 > proto::kMaxLineBytes) {
+      ++requests_;
+      ++errors_;
+      finish(proto::encode_error(proto::ErrorCode::kTooLong,
+                                 "request line longer than " + std::to_string(proto::kMaxLineBytes) +
+                                     " bytes; closing the connection"),
+             config_.shutdown_flush_s > 0 ? config_.shutdown_flush_s : 1.0, CloseReason::kTooLong);
+      return;
+    }
+    if (newline == std::string_view::npos) {
+      partial_.append(chunk);
+      break;
+    }
+    if (partial_.empty()) {
+      handle_line(chunk.substr(0, newline));
+    } else {
+      partial_.append(chunk.substr(0, newline));
+      handle_line(partial_);
+      partial_.clear();
+    }
+    chunk.remove_prefix(newline + 1);
+  }
+  if (state_ != State::kOpen) return;
+  if (!partial_.empty()) {
+    arm_request_timer();
+  } else if (request_timer_armed_) {
+    request_timer_armed_ = false;
+    ++request_timer_generation_;
+    request_timer_.cancel();
+  }
+  start_read();
+}
+
+void ClientSession::arm_request_timer() {
+  // Measured from the first byte of the line, not reset by more bytes: a client trickling one
+  // byte a second cannot hold a slot forever.
+  if (request_timer_armed_) return;
+  request_timer_armed_ = true;
+  const std::uint64_t generation = ++request_timer_generation_;
+  request_timer_.expires_after(seconds(config_.request_timeout_s));
+  request_timer_.async_wait([self = shared_from_this(), generation](const boost::system::error_code& ec) {
+    if (ec || generation != self->request_timer_generation_ || self->state_ != State::kOpen) return;
+    self->request_timer_armed_ = false;
+    ++self->errors_;
+    self->finish(proto::encode_error(proto::ErrorCode::kFailed,
+                                     "request line not finished within " +
+                                         std::to_string(self->config_.request_timeout_s) + " s; closing the connection"),
+                 1.0, CloseReason::kTimeout);
+  });
+}
+
+void ClientSession::handle_line(std::string_view line) {
+  if (proto::is_blank_line(line)) return;
+  ++requests_;
+  auto request = proto::parse_request(line);
+  if (!request) {
+    reply(proto::encode_request_error(request.error(), line), true);
+    return;
+  }
+  std::string answer = server_.handle(*this, *request);
+  const bool error = is_error_line(answer);
+  reply(std::move(answer), error);
+}
+
+void ClientSession::finish(std::string farewell, double flush_s, CloseReason reason) {
+  if (state_ != State::kOpen) return;
+  state_ = State::kDraining;
+  finish_reason_ = reason;
+  request_timer_armed_ = false;
+  ++request_timer_generation_;
+  request_timer_.cancel();
+  partial_.clear();
+  if (!farewell.empty()) {
+    auto line = std::make_shared<const std::string>(std::move(farewell));
+    queued_bytes_ += line->size();
+    queue_.push_back(Outgoing{std::move(line), proto::ServerClass::kError});
+  }
+  if (queue_.empty() && !writing_) {
+    close(reason, "");
+    return;
+  }
+  drain_timer_.expires_after(seconds(flush_s));
+  drain_timer_.async_wait([self = shared_from_this(), reason](const boost::system::error_code& ec) {
+    if (ec || self->state_ == State::kClosed) return;
+    self->close(reason, "queued messages not flushed in time");
+  });
+  start_write();
+}
+
+void ClientSession::close(CloseReason reason, std::string_view detail) {
+  if (state_ == State::kClosed) return;
+  const auto self = shared_from_this();  // the server's table may hold the last reference
+  state_ = State::kClosed;
+  ++stuck_generation_;
+  ++request_timer_generation_;
+  request_timer_.cancel();
+  stuck_timer_.cancel();
+  drain_timer_.cancel();
+  boost::system::error_code ec;
+  socket_.shutdown(asio::socket_base::shutdown_both, ec);
+  socket_.close(ec);
+  // in_flight_ stays until the aborted write's handler runs; the rest goes now.
+  for (const Outgoing& o : queue_)
+    if (o.line) queued_bytes_ -= o.line->size();
+  queue_.clear();
+  server_.session_closed(*this, reason, detail);
+}
+
+proto::ClientCounters ClientSession::counters(bool self) const {
+  proto::ClientCounters c;
+  c.client = id_;
+  c.self = self;
+  c.pid = pid_;
+  c.connected_s = static_cast<double>(steady_ns() - connected_ns_) * 1e-9;
+  c.requests = requests_;
+  c.errors = errors_;
+  c.messages = messages_;
+  c.bytes = bytes_;
+  c.dropped_samples = dropped_samples_;
+  c.dropped_other = dropped_other_;
+  c.queued_bytes = queued_bytes_;
+  return c;
+}
+
+}  // namespace gaitd::daemon

@@ -1,0 +1,149 @@
+#pragma once
+// One connected client (DESIGN.md §2 "a slow or stuck client never slows the pipeline or another
+// client"). Runs entirely on the server thread; kept alive by its pending Asio operations and by
+// the Server's table.
+//
+// Reading: lines bounded at proto::kMaxLineBytes (a longer one gets ERROR too_long and the
+// connection closes); a started line must end within request_timeout_s (half-open clients);
+// reading pauses while the send queue is more than half full (backpressure).
+//
+// Sending: a queue bounded at client_queue_bytes. When full, SAMPLE objects are dropped first
+// (queued ones too, oldest first), then other watch objects; the client is told with OVERFLOW.
+// A DISTANCE or a reply that cannot be queued disconnects the client instead of being lost, and so
+// does a queue that stays congested for stuck_timeout_s.
+#include <array>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
+
+#include "daemon/gaitd/asio.hpp"
+#include "daemon/gaitd/backend.hpp"
+#include "daemon/gaitd/config.hpp"
+#include "proto/messages/request.hpp"
+#include "proto/messages/state.hpp"
+
+namespace gaitd::daemon {
+
+class Server;
+
+// Why a session ended (counted in ServerTotals, logged).
+enum class CloseReason : std::uint8_t {
+  kPeerClosed,   // EOF or reset from the client
+  kIoError,
+  kTooLong,      // request line over the limit
+  kTimeout,      // a started request line was not finished in time
+  kQueueFull,    // a DISTANCE or reply did not fit the send queue
+  kStuck,        // the send queue stayed congested beyond stuck_timeout_s
+  kServerStop,
+};
+std::string_view close_reason_name(CloseReason reason);
+
+class ClientSession : public std::enable_shared_from_this<ClientSession> {
+ public:
+  using Socket = asio::generic::stream_protocol::socket;
+
+  // `server` and `config` must outlive the session's handlers (the Server closes every session
+  // before it goes away).
+  ClientSession(Server& server, Socket socket, std::uint64_t id, const ServerConfig& config, std::string peer);
+  ClientSession(const ClientSession&) = delete;
+  ClientSession& operator=(const ClientSession&) = delete;
+
+  // Sends VERSION and starts reading.
+  void start();
+
+  // A watch object for this client if its watch selects it. `line` is shared by every client;
+  // `profile_line` re-encodes a SEGMENT with this client's profile decimation (may be null).
+  void deliver(const Event& event, const std::shared_ptr<const std::string>& line,
+               const std::shared_ptr<const std::string>& profile_line);
+  bool wants(const Event& event) const;
+
+  // Graceful end: no more reading; `farewell` (a complete line, may be empty) is queued last and
+  // everything queued drains for at most `flush_s`, then the socket closes.
+  void finish(std::string farewell, double flush_s, CloseReason reason);
+  // Immediate end.
+  void close(CloseReason reason, std::string_view detail);
+
+  std::uint64_t id() const { return id_; }
+  bool open() const { return state_ == State::kOpen; }
+  const proto::WatchRequest& watch() const { return watch_; }
+  bool watching() const { return watch_.enable && watching_; }
+  void set_watch(const proto::WatchRequest& watch);
+  proto::ClientCounters counters(bool self) const;
+  const std::string& peer() const { return peer_; }
+
+ private:
+  enum class State : std::uint8_t { kOpen, kDraining, kClosed };
+  enum class Priority : std::uint8_t { kSample, kLossy, kMust };
+
+  struct Outgoing {
+    std::shared_ptr<const std::string> line;  // null: the OVERFLOW placeholder, encoded when sent
+    proto::ServerClass cls = proto::ServerClass::kDistance;
+  };
+
+  void enqueue(std::shared_ptr<const std::string> line, proto::ServerClass cls, Priority priority);
+  void reply(std::string line, bool is_error);
+  void count_drop(proto::ServerClass cls, std::uint64_t count);
+  void enter_congestion();
+  // Drops queued (not yet written) SAMPLE objects, oldest first, until `bytes` more fit.
+  void make_room(std::size_t bytes);
+  void start_write();
+  void on_written(const boost::system::error_code& ec, std::size_t bytes);
+  void start_read();
+  void on_read(const boost::system::error_code& ec, std::size_t bytes);
+  void handle_line(std::string_view line);
+  void update_congestion();
+  void arm_request_timer();
+
+  Server& server_;
+  Socket socket_;
+  const std::uint64_t id_;
+  const ServerConfig& config_;
+  std::string peer_;
+  State state_ = State::kOpen;
+  CloseReason finish_reason_ = CloseReason::kServerStop;
+  const std::int64_t connected_ns_;
+
+  // Reading.
+  std::array<char, 16384> read_buffer_{};
+  std::string partial_;  // the unfinished line so far (≤ kMaxLineBytes)
+  bool reading_ = false;
+  bool read_paused_ = false;
+  asio::steady_timer request_timer_;
+  std::uint64_t request_timer_generation_ = 0;
+  bool request_timer_armed_ = false;
+
+  // Sending.
+  std::deque<Outgoing> queue_;
+  std::vector<std::shared_ptr<const std::string>> in_flight_;
+  std::vector<asio::const_buffer> buffers_;
+  std::size_t queued_bytes_ = 0;  // queue_ + in_flight_
+  bool writing_ = false;
+  bool overflow_queued_ = false;
+  bool congested_ = false;
+  asio::steady_timer stuck_timer_;
+  std::uint64_t stuck_generation_ = 0;
+  asio::steady_timer drain_timer_;
+
+  // Watch.
+  proto::WatchRequest watch_;
+  bool watching_ = false;  // a watch request has been made
+  std::unordered_map<std::string, std::uint32_t> sample_counts_;  // for sample_decimation, per stream
+
+  // Counters (STATS, OVERFLOW).
+  std::uint64_t requests_ = 0;
+  std::uint64_t errors_ = 0;
+  std::uint64_t messages_ = 0;
+  std::uint64_t bytes_ = 0;
+  std::uint64_t dropped_samples_ = 0;
+  std::uint64_t dropped_other_ = 0;
+  std::uint64_t overflow_samples_ = 0;  // since the last OVERFLOW sent
+  std::uint64_t overflow_other_ = 0;
+  std::optional<std::int64_t> pid_;
+};
+
+}  // namespace gaitd::daemon
