@@ -196,10 +196,10 @@ Expected<void> Server::adopt_activated() {
       const std::size_t path_len = len > offsetof(sockaddr_un, sun_path) ? len - offsetof(sockaddr_un, sun_path) : 0;
       std::string path(un.sun_path, strnlen(un.sun_path, path_len));
       l->description = "unix:" + path;
-      if (!path.empty() && path == socket_path_) {
+      if (!path.empty() && (path == socket_path_ || !socket_path_explicit_)) {
         // Options stay effective under socket activation: mode and group from [server] apply.
-        if (auto r = apply_socket_options(path); !r) return r;
-      } else if (!path.empty() && socket_path_explicit_) {
+        if (auto r = apply_socket_options(path, true); !r) return r;
+      } else if (!path.empty()) {
         log()->info("socket activation passed {}; the configured socket {} is served as well", path, socket_path_);
       }
       l->acceptor.assign(asio::generic::stream_protocol(AF_UNIX, SOCK_STREAM), fd, ec);
@@ -220,9 +220,18 @@ Expected<void> Server::adopt_activated() {
   return {};
 }
 
-Expected<void> Server::apply_socket_options(const std::string& path) {
-  if (::chmod(path.c_str(), config_.socket_mode) != 0)
-    return io_error("cannot set mode of " + path + ": " + errno_text(errno));
+Expected<void> Server::apply_socket_options(const std::string& path, bool activated) {
+  // On an activated socket the service manager created the file; when it belongs to someone else
+  // and differs from the configuration, say so instead of refusing to start.
+  auto fail = [&](Error error) -> Expected<void> {
+    if (!activated) return error;
+    log()->warn("{} (set SocketMode=/SocketGroup= in gaitd.socket to match)", error.message);
+    return {};
+  };
+  struct stat st {};
+  const bool known = ::stat(path.c_str(), &st) == 0;
+  if (!(known && (st.st_mode & 07777) == config_.socket_mode) && ::chmod(path.c_str(), config_.socket_mode) != 0)
+    return fail(io_error("cannot set mode of " + path + " (server.socket_mode): " + errno_text(errno)));
   if (!config_.socket_group.empty()) {
     std::vector<char> buffer(16384);
     group grp{};
@@ -230,8 +239,9 @@ Expected<void> Server::apply_socket_options(const std::string& path) {
     const int r = ::getgrnam_r(config_.socket_group.c_str(), &grp, buffer.data(), buffer.size(), &found);
     if (r != 0 || found == nullptr)
       return make_error(Errc::kNotFound, "server.socket_group: no group named \"" + config_.socket_group + "\"");
-    if (::chown(path.c_str(), static_cast<uid_t>(-1), found->gr_gid) != 0)
-      return io_error("cannot give " + path + " to group \"" + config_.socket_group + "\": " + errno_text(errno));
+    if (!(known && st.st_gid == found->gr_gid) && ::chown(path.c_str(), static_cast<uid_t>(-1), found->gr_gid) != 0)
+      return fail(io_error("cannot give " + path + " to group \"" + config_.socket_group +
+                           "\" (server.socket_group): " + errno_text(errno)));
   }
   return {};
 }
@@ -260,7 +270,7 @@ Expected<void> Server::open_unix() {
   l->own_path = path;
   l->description = "unix:" + path;
   listeners_.push_back(std::move(l));
-  if (auto r = apply_socket_options(path); !r) return r;
+  if (auto r = apply_socket_options(path, false); !r) return r;
   listeners_.back()->acceptor.listen(asio::socket_base::max_listen_connections, ec);
   if (ec) return io_error("cannot listen on " + path + ": " + ec.message());
   return {};

@@ -86,7 +86,7 @@ class Server final : public EventSink {
   Expected<void> adopt_activated();
   Expected<void> open_unix();
   Expected<void> open_tcp();
-  Expected<void> apply_socket_options(const std::string& path);
+  Expected<void> apply_socket_options(const std::string& path, bool activated);
   void accept(Listener& listener);
   void on_accept(Listener& listener, ClientSession::Socket socket);
   void drain_events();

@@ -1,6 +1,10 @@
 # The service shell: configuration, command line, logging, sd_notify, server, gaitctl.
 gaitd_test(test_daemon_config SOURCES config_test.cpp socket_path_test.cpp cli_test.cpp LIBS gaitd_daemon LABELS unit)
 gaitd_test(test_daemon_server SOURCES server_test.cpp LIBS gaitd_daemon LABELS unit concurrency)
+# The real gaitd binary: socket activation, sd_notify, signals, exit codes.
+gaitd_test(test_gaitd_process SOURCES gaitd_process_test.cpp LIBS gaitd_daemon LABELS system)
+target_compile_definitions(test_gaitd_process PRIVATE GAITD_BINARY="$<TARGET_FILE:gaitd>")
+add_dependencies(test_gaitd_process gaitd)
 # The installed units, checked by systemd's own tools (label system: needs the gaitd binary built).
 add_test(NAME daemon_systemd_units
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_units.sh ${CMAKE_COMMAND} ${PROJECT_BINARY_DIR})
