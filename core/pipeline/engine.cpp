@@ -107,6 +107,11 @@ Expected<StreamInput*> PipelineEngine::add_stream(const StreamInfo& info) {
   const StreamId id = next_id_;
   auto pipeline = StreamPipeline::create(id, info, config_);
   if (!pipeline) return pipeline.error();
+  if (options_.segment_observer) {
+    (*pipeline)->set_segment_observer(
+        [observer = options_.segment_observer, id](const SegmentResult& r, std::span<const Vec3> acc,
+                                                   const EstimatorParams& p) { observer(id, r, acc, p); });
+  }
   auto slot = std::make_unique<Slot>();
   slot->input.reset(new StreamInput(*this, id, options_.ring_capacity));
   slot->pipeline = std::move(*pipeline);

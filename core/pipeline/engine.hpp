@@ -51,9 +51,13 @@ class PipelineEngine {
   struct Options {
     std::size_t ring_capacity = 8192;    // items per stream (16 s at 512 Hz)
     std::size_t output_capacity = 8192;  // events
+    // Set on every stream's pipeline (StreamPipeline::set_segment_observer), e.g. to build SEGMENT
+    // profiles. Runs on the pipeline thread.
+    std::function<void(StreamId, const SegmentResult&, std::span<const Vec3>, const EstimatorParams&)>
+        segment_observer;
   };
   PipelineEngine(PipelineConfig config, Options options);
-  explicit PipelineEngine(PipelineConfig config) : PipelineEngine(std::move(config), Options{}) {}
+  explicit PipelineEngine(PipelineConfig config) : PipelineEngine(std::move(config), Options()) {}
   ~PipelineEngine();
   PipelineEngine(const PipelineEngine&) = delete;
   PipelineEngine& operator=(const PipelineEngine&) = delete;

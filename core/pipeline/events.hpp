@@ -32,11 +32,9 @@ struct StreamItem {
 // A decimated calibrated sample for SAMPLE watchers.
 struct SampleEvent {
   StreamId stream = 0;
-  double t = 0.0;
-  Vec3 acc = Vec3::Zero();     // motion acceleration, global frame (zero before calibration)
-  Vec3 raw = Vec3::Zero();     // specific force, sensor frame, m/s²
-  std::uint32_t lost_before = 0;
-  bool calibrated = false;
+  CalibratedSample sample;       // sensor frame, SI units (intrinsic calibration applied)
+  Vec3 motion = Vec3::Zero();    // motion acceleration, global frame (zero before calibration)
+  bool calibrated = false;       // orientation known: `motion` is valid
 };
 
 struct MarkEvent {

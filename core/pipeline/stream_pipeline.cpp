@@ -91,9 +91,7 @@ void StreamPipeline::process_sample(const RawSample& raw, EventSink& sink) {
   const bool publish_sample = sample_decimation_ > 0 && (sample_index_++ % sample_decimation_) == 0;
   if (publish_sample) {
     sample_event.stream = id_;
-    sample_event.t = s.t;
-    sample_event.raw = s.acc;
-    sample_event.lost_before = s.lost_before;
+    sample_event.sample = s;
   }
 
   if (calibrated_ && segmenter_) {
@@ -104,7 +102,7 @@ void StreamPipeline::process_sample(const RawSample& raw, EventSink& sink) {
     m.saturated = saturation_level_ > 0.0 && (s.acc.cwiseAbs().maxCoeff() >= saturation_level_ ||
                                               (s.flags & kDeviceClipped) != 0);
     if (publish_sample) {
-      sample_event.acc = m.acc;
+      sample_event.motion = m.acc;
       sample_event.calibrated = true;
     }
     switch (segmenter_->push(m)) {

@@ -1,13 +1,11 @@
 #include "daemon/gaitd/device_manager.hpp"
 
-#include <fnmatch.h>
-
 #include <algorithm>
 #include <charconv>
 #include <filesystem>
 #include <sstream>
 
-#include "drivers/transport/pty_transport.hpp"
+#include "drivers/transport/port_enumeration.hpp"
 
 namespace gaitd::daemon {
 
@@ -187,9 +185,9 @@ Expected<std::uint16_t> DeviceManager::add(const drivers::DeviceConfig& config) 
 
 namespace {
 Expected<std::unique_ptr<drivers::Transport>> open_path(const std::string& path, std::uint32_t baud) {
-  auto pty = drivers::PtyTransport::open(path, baud == 0 ? 115200 : baud);
-  if (!pty) return pty.error();
-  return std::unique_ptr<drivers::Transport>(std::move(*pty));
+  auto opened = drivers::open_port(path, baud);
+  if (!opened) return opened.error();
+  return std::move(opened->transport);
 }
 }  // namespace
 
@@ -296,10 +294,10 @@ void DeviceManager::run(Device& device) {
   set_state(DeviceState::kStopped);
 }
 
-std::size_t DeviceManager::post(const std::string& glob, core::StreamCommand::Kind kind, std::uint32_t id,
-                                const std::string& label) {
+std::vector<std::string> DeviceManager::post(const StreamFilter& select, core::StreamCommand::Kind kind,
+                                             std::uint32_t id, const std::string& label) {
   std::lock_guard lock(mutex_);
-  std::size_t reached = 0;
+  std::vector<std::string> reached;
   for (auto& device : devices_) {
     PendingCommand pending;
     pending.command.kind = kind;
@@ -307,20 +305,20 @@ std::size_t DeviceManager::post(const std::string& glob, core::StreamCommand::Ki
     pending.label = label;
     std::lock_guard device_lock(device->mutex);
     for (const std::string& name : device->status.streams)
-      if (::fnmatch(glob.c_str(), name.c_str(), 0) == 0) pending.streams.push_back(name);
+      if (select(name)) pending.streams.push_back(name);
     if (pending.streams.empty() || device->link == nullptr) continue;
-    reached += pending.streams.size();
+    reached.insert(reached.end(), pending.streams.begin(), pending.streams.end());
     device->link->post(std::move(pending));
   }
   return reached;
 }
 
-std::size_t DeviceManager::mark(const std::string& glob, std::uint32_t id, const std::string& label) {
-  return post(glob, core::StreamCommand::Kind::kMark, id, label);
+std::vector<std::string> DeviceManager::mark(const StreamFilter& select, std::uint32_t id, const std::string& label) {
+  return post(select, core::StreamCommand::Kind::kMark, id, label);
 }
 
-std::size_t DeviceManager::calibrate(const std::string& glob, bool ofi) {
-  return post(glob, ofi ? core::StreamCommand::Kind::kCalibrateOfi : core::StreamCommand::Kind::kCalibrate, 0, {});
+std::vector<std::string> DeviceManager::calibrate(const StreamFilter& select, bool ofi) {
+  return post(select, ofi ? core::StreamCommand::Kind::kCalibrateOfi : core::StreamCommand::Kind::kCalibrate, 0, {});
 }
 
 std::vector<DeviceStatus> DeviceManager::status() const {

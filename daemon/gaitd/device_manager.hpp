@@ -6,6 +6,8 @@
 // same driver code as hardware.
 #include <atomic>
 #include <condition_variable>
+#include <functional>
+#include <string_view>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -65,17 +67,19 @@ class DeviceManager {
 
   // Validates the config (driver known, port syntax) and starts the device's thread.
   Expected<std::uint16_t> add(const drivers::DeviceConfig& config);
-  // Commands for the streams matching `glob` (fnmatch); returns how many streams it reached.
-  std::size_t mark(const std::string& glob, std::uint32_t id, const std::string& label);
-  std::size_t calibrate(const std::string& glob, bool ofi);
+  // Commands for the streams `select` accepts, applied in-band by each device's thread at its next
+  // chunk boundary. Returns the streams reached (devices not streaming are skipped).
+  using StreamFilter = std::function<bool(std::string_view)>;
+  std::vector<std::string> mark(const StreamFilter& select, std::uint32_t id, const std::string& label);
+  std::vector<std::string> calibrate(const StreamFilter& select, bool ofi);
   std::vector<DeviceStatus> status() const;
   void stop();  // halts devices, joins threads
 
  private:
   struct Device;
   void run(Device& device);
-  std::size_t post(const std::string& glob, core::StreamCommand::Kind kind, std::uint32_t id,
-                   const std::string& label);
+  std::vector<std::string> post(const StreamFilter& select, core::StreamCommand::Kind kind, std::uint32_t id,
+                                const std::string& label);
 
   core::PipelineEngine& engine_;
   DeviceObserver& observer_;
