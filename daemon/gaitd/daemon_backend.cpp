@@ -1,0 +1,400 @@
+#include "daemon/gaitd/daemon_backend.hpp"
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "daemon/gaitd/config_export.hpp"
+#include "gaitd_version.hpp"
+#include "proto/messages/encode.hpp"
+
+namespace gaitd::daemon {
+namespace {
+
+proto::WallTime now() { return std::chrono::system_clock::now(); }
+
+std::string host_name() {
+  char buf[256] = {};
+  if (::gethostname(buf, sizeof buf - 1) != 0) return "localhost";
+  return buf;
+}
+
+std::string env(const char* name) {
+  const char* v = std::getenv(name);
+  return v != nullptr ? v : "";
+}
+
+// Where emulators put their stable port links: the service's runtime directory, else the user's.
+std::string runtime_directory() {
+  std::string dir = env("RUNTIME_DIRECTORY");
+  if (dir.empty()) {
+    const std::string xdg = env("XDG_RUNTIME_DIR");
+    dir = xdg.empty() ? "/tmp/gaitd-" + std::to_string(::getuid()) : xdg + "/gaitd";
+  }
+  dir = dir.substr(0, dir.find(':'));  // systemd may list several
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  return dir;
+}
+
+proto::DeviceStatus proto_status(DeviceState s) {
+  switch (s) {
+    case DeviceState::kConnected: return proto::DeviceStatus::kConnected;
+    case DeviceState::kConfiguring: return proto::DeviceStatus::kConfiguring;
+    case DeviceState::kStreaming: return proto::DeviceStatus::kStreaming;
+    case DeviceState::kLost: return proto::DeviceStatus::kLost;
+    case DeviceState::kReconnecting: return proto::DeviceStatus::kReconnecting;
+    case DeviceState::kStopped: return proto::DeviceStatus::kLost;
+  }
+  return proto::DeviceStatus::kLost;
+}
+
+std::string error_reply(proto::ErrorCode code, const std::string& message, const proto::Request& request) {
+  return proto::encode_error(code, message, request.id, proto::command_name(request.body));
+}
+
+}  // namespace
+
+std::vector<drivers::DeviceConfig> simulated_devices(const std::string& scenario) {
+  drivers::DeviceConfig xsens;
+  xsens.driver = "xsens-mti";
+  xsens.port = "emulate:" + scenario + ",model=mti-legacy,seed=1";
+  xsens.rate_hz = 120.0;
+  drivers::DeviceConfig shimmer;
+  shimmer.driver = "shimmer3";
+  shimmer.port = "emulate:" + scenario + ",model=shimmer3-ls,seed=2";
+  shimmer.rate_hz = 512.0;
+  return {xsens, shimmer};
+}
+
+DaemonBackend::DaemonBackend(DaemonConfig config, RunOptions options)
+    : config_(std::move(config)), options_(std::move(options)) {}
+
+DaemonBackend::~DaemonBackend() { stop(); }
+
+std::filesystem::path DaemonBackend::capture_directory() const {
+  if (options_.record) return *options_.record;
+  if (!config_.capture.directory.empty()) return config_.capture.directory;
+  const std::string state = env("STATE_DIRECTORY");
+  if (!state.empty()) return std::filesystem::path(state.substr(0, state.find(':'))) / "captures";
+  const std::string xdg = env("XDG_STATE_HOME");
+  const std::string home = env("HOME");
+  if (!xdg.empty()) return std::filesystem::path(xdg) / "gaitd" / "captures";
+  return std::filesystem::path(home.empty() ? "/tmp" : home) / ".local/state/gaitd/captures";
+}
+
+Expected<void> DaemonBackend::start(EventSink& sink) {
+  sink_ = &sink;
+  core::PipelineEngine::Options engine_options;
+  engine_options.segment_observer = [this](core::StreamId id, const core::SegmentResult& r,
+                                           std::span<const core::Vec3> acc, const core::EstimatorParams& p) {
+    on_segment(id, r, acc, p);
+  };
+  engine_ = std::make_unique<core::PipelineEngine>(config_.pipeline, engine_options);
+  engine_->set_output_callback([this] { drain_events(); });
+  engine_->start();
+
+  if (options_.replay) {
+    const double speed = options_.speed_max ? 0.0 : options_.speed.value_or(1.0);
+    auto replay = ReplaySource::open(*options_.replay, speed, *engine_, *this, core::SteadyClock::instance());
+    if (!replay) return replay.error();
+    replay_ = std::move(*replay);
+    replay_->start();
+  } else {
+    std::vector<drivers::DeviceConfig> devices = config_.devices;
+    if (devices.empty() && options_.simulate) devices = simulated_devices(*options_.simulate);
+
+    RecorderOptions ro;
+    ro.directory = capture_directory();
+    ro.rotate_bytes = config_.capture.rotate_size_mib << 20;
+    ro.rotate_ns = static_cast<std::int64_t>(config_.capture.rotate_interval_s * 1e9);
+    ro.sync_ns = static_cast<std::int64_t>(config_.capture.flush_interval_s * 1e9);
+    ro.release = kRelease;
+    ro.host = host_name();
+    nlohmann::json meta;
+    meta["pipeline_toml"] = export_pipeline_toml(config_.pipeline);
+    ro.config_json = meta.dump();
+    recorder_ = std::make_unique<Recorder>(std::move(ro), core::SteadyClock::instance(),
+                                           [this](const proto::RecordState& state) {
+                                             if (sink_ != nullptr)
+                                               sink_->publish(Event{proto::ServerClass::kRecord, "",
+                                                                    proto::encode_record(state, {}, now()), nullptr});
+                                           });
+    DeviceManagerOptions dmo;
+    dmo.runtime_dir = runtime_directory();
+    devices_ = std::make_unique<DeviceManager>(*engine_, *this, recorder_.get(), core::SteadyClock::instance(), dmo);
+    for (std::size_t i = 0; i < devices.size(); ++i) {
+      proto::capture::DeviceRecord record;
+      record.index = static_cast<std::uint16_t>(i);
+      record.driver = devices[i].driver;
+      record.port = devices[i].port;
+      record.name = devices[i].name;
+      recorder_->register_device(record);
+    }
+    if (options_.record || config_.capture.always_on) {
+      if (auto started = recorder_->start(""); !started) return started.error();
+    }
+    for (const auto& device : devices) {
+      if (auto added = devices_->add(device); !added) return added.error();
+    }
+  }
+  housekeeping_ = std::thread([this] { housekeeping(); });
+  return {};
+}
+
+void DaemonBackend::stop() {
+  stop_.store(true);
+  housekeeping_wake_.notify_all();
+  if (housekeeping_.joinable()) housekeeping_.join();
+  if (replay_) replay_->stop();
+  if (devices_) devices_->stop();
+  if (recorder_) recorder_->stop();
+  if (engine_) engine_->stop();  // drains: the last segments are still published
+  sink_ = nullptr;
+}
+
+void DaemonBackend::housekeeping() {
+  // Turning SAMPLE output on only while somebody watches keeps the pipeline from building lines
+  // nobody reads; checked a few times a second (no per-sample cost).
+  std::unique_lock lock(housekeeping_mutex_);
+  while (!stop_.load()) {
+    housekeeping_wake_.wait_for(lock, std::chrono::milliseconds(200), [this] { return stop_.load(); });
+    if (stop_.load() || sink_ == nullptr || !engine_) break;
+    const bool want = sink_->watched(proto::ServerClass::kSample);
+    if (want != sample_output_.exchange(want)) {
+      std::size_t count = 0;
+      {
+        std::lock_guard state_lock(mutex_);
+        count = streams_.size();
+      }
+      for (std::size_t id = 0; id < count; ++id)
+        engine_->set_sample_decimation(static_cast<core::StreamId>(id), want ? 1 : 0);
+    }
+  }
+}
+
+std::string DaemonBackend::stream_name(core::StreamId id) const {
+  std::lock_guard lock(mutex_);
+  return id < streams_.size() ? streams_[id] : "stream" + std::to_string(id);
+}
+
+void DaemonBackend::on_stream_added(core::StreamId id, const core::StreamInfo& info) {
+  {
+    std::lock_guard lock(mutex_);
+    if (streams_.size() <= id) {
+      streams_.resize(id + 1u);
+      rates_.resize(id + 1u);
+    }
+    streams_[id] = info.name;
+    rates_[id] = info.accel.rate_hz;
+  }
+  if (sample_output_.load() && engine_) engine_->set_sample_decimation(id, 1);
+}
+
+void DaemonBackend::on_device_status(const DeviceStatus& status) {
+  {
+    std::lock_guard lock(mutex_);
+    device_states_[status.index] = status;
+  }
+  if (sink_ != nullptr)
+    sink_->publish(Event{proto::ServerClass::kDevice, "", proto::encode_device(device_state(status), now()), nullptr});
+}
+
+std::vector<DeviceStatus> DaemonBackend::device_status() const {
+  if (devices_) return devices_->status();
+  if (replay_) return replay_->status();
+  return {};
+}
+
+proto::DeviceState DaemonBackend::device_state(const DeviceStatus& s) const {
+  proto::DeviceState d;
+  d.device = s.name;
+  d.driver = s.driver;
+  d.port = s.port;
+  d.status = proto_status(s.state);
+  d.product = s.info.product;
+  d.firmware = s.info.firmware;
+  d.hardware = s.info.hardware;
+  d.message = s.state == DeviceState::kStreaming ? std::string() : s.last_error;
+  d.reconnects = s.connects > 0 ? static_cast<std::uint32_t>(s.connects - 1) : 0;
+  for (const std::string& name : s.streams) {
+    proto::StreamDescription stream;
+    stream.name = name;
+    d.streams.push_back(stream);
+  }
+  return d;
+}
+
+void DaemonBackend::on_segment(core::StreamId id, const core::SegmentResult& r, std::span<const core::Vec3> acc,
+                               const core::EstimatorParams& params) {
+  // Profiles only while somebody watches SEGMENT (a per-segment allocation, never per sample).
+  if (sink_ == nullptr || !sink_->watched(proto::ServerClass::kSegment) || acc.empty()) return;
+  auto data = std::make_shared<SegmentProfileData>();
+  const int axis = static_cast<int>(r.axis);
+  data->t0 = r.t_start;
+  data->dt = params.fs > 0.0 ? 1.0 / params.fs : 0.0;
+  data->acc.reserve(acc.size());
+  for (const auto& a : acc) data->acc.push_back(a[axis]);
+  const core::MethodEstimate& primary = r.estimates[static_cast<std::size_t>(r.primary)];
+  if (primary.present && primary.finite) {
+    if (profile_workspace_.capacity() < acc.size()) profile_workspace_.reserve(acc.size());
+    profile_buffer_.resize(acc.size());
+    core::EstimatorParams p = params;
+    if (r.primary == core::Method::kOfi) p.ofi_fc = primary.ofi_fc;
+    if (core::estimate(r.primary, acc, p, profile_workspace_, profile_buffer_)) {
+      data->position.reserve(acc.size());
+      data->velocity.reserve(acc.size());
+      // Velocity from the displacement by inverting the final trapezoid step exactly (v[0] = 0).
+      double v = 0.0;
+      for (std::size_t k = 0; k < acc.size(); ++k) {
+        data->position.push_back(profile_buffer_[k][axis]);
+        if (k > 0) v = 2.0 * (profile_buffer_[k][axis] - profile_buffer_[k - 1][axis]) / data->dt - v;
+        data->velocity.push_back(v);
+      }
+    }
+  }
+  pending_profiles_[id] = std::move(data);
+}
+
+void DaemonBackend::drain_events() {
+  if (sink_ == nullptr) return;
+  core::PipelineEvent event;
+  while (engine_->pop(event)) {
+    std::visit(
+        [this](const auto& e) {
+          using T = std::decay_t<decltype(e)>;
+          if constexpr (std::is_same_v<T, core::SegmentResult>) {
+            const std::string name = stream_name(e.stream);
+            sink_->publish(Event{proto::ServerClass::kDistance, name, proto::encode_distance(e, name, now()), nullptr});
+          } else if constexpr (std::is_same_v<T, core::SegmentEventInfo>) {
+            const std::string name = stream_name(e.stream);
+            std::shared_ptr<SegmentProfileData> profile;
+            if (e.state == core::SegmentState::kClosed) {
+              auto it = pending_profiles_.find(e.stream);
+              if (it != pending_profiles_.end()) {
+                profile = std::move(it->second);
+                pending_profiles_.erase(it);
+                if (profile) profile->event = e;
+              }
+            }
+            sink_->publish(Event{proto::ServerClass::kSegment, name,
+                                 proto::encode_segment(e, name, nullptr, 0, now()), std::move(profile)});
+          } else if constexpr (std::is_same_v<T, core::CalibrationResult>) {
+            const std::string name = stream_name(e.stream);
+            sink_->publish(
+                Event{proto::ServerClass::kCalibration, name, proto::encode_calibration(e, name, now()), nullptr});
+          } else if constexpr (std::is_same_v<T, core::SampleEvent>) {
+            const std::string name = stream_name(e.stream);
+            sink_->publish(Event{proto::ServerClass::kSample, name, proto::encode_sample(e.sample, name), nullptr});
+          }
+        },
+        event);
+  }
+}
+
+std::string DaemonBackend::handle(const proto::Request& request) {
+  return std::visit(
+      [&](const auto& body) -> std::string {
+        using T = std::decay_t<decltype(body)>;
+        if constexpr (std::is_same_v<T, proto::DevicesRequest>) {
+          std::vector<proto::DeviceState> states;
+          for (const auto& s : device_status()) states.push_back(device_state(s));
+          return proto::encode_devices(states, request.id, now());
+        } else if constexpr (std::is_same_v<T, proto::MarkRequest>) {
+          if (!devices_) return error_reply(proto::ErrorCode::kFailed, "a replay takes its marks from the capture", request);
+          std::uint32_t id = 0;
+          {
+            std::lock_guard lock(mutex_);
+            id = ++mark_id_;
+          }
+          auto reached = devices_->mark([&](std::string_view s) { return body.streams.matches(s); }, id, body.label);
+          if (reached.empty()) return error_reply(proto::ErrorCode::kNoStream, "no streaming stream matches", request);
+          proto::MarkInfo info{body.label, reached};
+          sink_->publish(Event{proto::ServerClass::kMark, "", proto::encode_mark(info, {}, now()), nullptr});
+          return proto::encode_mark(info, request.id, now());
+        } else if constexpr (std::is_same_v<T, proto::CalibrateRequest>) {
+          if (!devices_)
+            return error_reply(proto::ErrorCode::kFailed, "a replay takes its calibrations from the capture", request);
+          auto reached = devices_->calibrate([&](std::string_view s) { return body.streams.matches(s); }, body.ofi);
+          if (reached.empty()) return error_reply(proto::ErrorCode::kNoStream, "no streaming stream matches", request);
+          return proto::encode_calibrate(proto::CalibrateInfo{body.ofi, reached}, request.id);
+        } else if constexpr (std::is_same_v<T, proto::RecordRequest>) {
+          if (!recorder_) return error_reply(proto::ErrorCode::kFailed, "a replay does not record", request);
+          switch (body.action) {
+            case proto::RecordAction::kStart: {
+              auto started = recorder_->start(body.name);
+              if (!started)
+                return error_reply(started.error().code == Errc::kBusy ? proto::ErrorCode::kBusy : proto::ErrorCode::kFailed,
+                                   started.error().message, request);
+              return proto::encode_record(*started, request.id, now());
+            }
+            case proto::RecordAction::kStop: return proto::encode_record(recorder_->stop(), request.id, now());
+            case proto::RecordAction::kStatus: return proto::encode_record(recorder_->state(), request.id, now());
+          }
+          return error_reply(proto::ErrorCode::kBadArg, "unknown record action", request);
+        } else {
+          return error_reply(proto::ErrorCode::kFailed, "not a backend command", request);
+        }
+      },
+      request.body);
+}
+
+std::vector<std::string> DaemonBackend::stream_names() const {
+  std::lock_guard lock(mutex_);
+  return streams_;
+}
+
+void DaemonBackend::fill_stats(proto::StatsState& stats) const {
+  for (const auto& s : device_status()) {
+    proto::DeviceCounters c;
+    c.device = s.name;
+    c.bytes_in = s.bytes_in != 0 ? s.bytes_in : s.stats.bytes;
+    c.bytes_out = s.bytes_out;
+    c.frames = s.stats.frames;
+    c.bad_frames = s.stats.bad_checksum;
+    c.bad_length = s.stats.bad_length;
+    c.resyncs = s.stats.resyncs;
+    c.rejected_bytes = s.stats.rejected_bytes;
+    c.samples = s.stats.samples;
+    c.lost_samples = s.stats.lost_samples;
+    c.dropped_samples = s.dropped_samples;
+    c.device_errors = s.stats.device_errors;
+    c.unknown_frames = s.stats.unknown;
+    c.reconnects = s.connects > 0 ? s.connects - 1 : 0;
+    stats.devices.push_back(c);
+  }
+  if (engine_) {
+    proto::PipelineCounters p;
+    const auto ec = engine_->counters();
+    std::size_t count = 0;
+    {
+      std::lock_guard lock(mutex_);
+      count = streams_.size();
+    }
+    for (std::size_t id = 0; id < count; ++id) {
+      const auto sc = engine_->stream_counters(static_cast<core::StreamId>(id));
+      p.samples += sc.samples;
+      p.segments += sc.segments;
+      p.discarded_segments += sc.discarded;
+    }
+    p.dropped_results = ec.dropped_events;
+    stats.pipeline = p;
+  }
+}
+
+BackendSummary DaemonBackend::summary() const {
+  BackendSummary s;
+  const auto devices = device_status();
+  s.devices = devices.size();
+  for (const auto& d : devices) s.streaming += d.state == DeviceState::kStreaming ? 1 : 0;
+  {
+    std::lock_guard lock(mutex_);
+    s.streams = streams_.size();
+  }
+  s.recording = recorder_ && recorder_->recording();
+  return s;
+}
+
+}  // namespace gaitd::daemon

@@ -1,0 +1,78 @@
+#pragma once
+// The backend gaitd runs (backend.hpp): the pipeline engine, and either the device manager (live
+// devices, emulated ones for --simulate) with the capture recorder, or a replay source. It turns
+// the pipeline's events into protocol objects on the pipeline thread and hands them to the server.
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "core/pipeline/engine.hpp"
+#include "daemon/gaitd/backend.hpp"
+#include "daemon/gaitd/cli_options.hpp"
+#include "daemon/gaitd/config.hpp"
+#include "daemon/gaitd/device_manager.hpp"
+#include "daemon/gaitd/recorder.hpp"
+#include "daemon/gaitd/replay_source.hpp"
+
+namespace gaitd::daemon {
+
+// The devices `gaitd --simulate[=SCENARIO]` runs when the configuration has none: an emulated Xsens
+// MTi (legacy MTData at 120 Hz, the paper's XS) and an emulated Shimmer3 (LN + WR accelerometers and
+// magnetometer at 512 Hz), each on its own pty, through the real drivers.
+std::vector<drivers::DeviceConfig> simulated_devices(const std::string& scenario);
+
+class DaemonBackend final : public Backend, public DeviceObserver {
+ public:
+  DaemonBackend(DaemonConfig config, RunOptions options);
+  ~DaemonBackend() override;
+
+  Expected<void> start(EventSink& sink) override;
+  void stop() override;
+  std::string handle(const proto::Request& request) override;
+  std::vector<std::string> stream_names() const override;
+  void fill_stats(proto::StatsState& stats) const override;
+  BackendSummary summary() const override;
+
+  void on_device_status(const DeviceStatus& status) override;
+  void on_stream_added(core::StreamId id, const core::StreamInfo& info) override;
+
+ private:
+  void drain_events();  // pipeline thread
+  void on_segment(core::StreamId id, const core::SegmentResult& result, std::span<const core::Vec3> acc,
+                  const core::EstimatorParams& params);  // pipeline thread
+  void housekeeping();  // SAMPLE output on/off as watchers come and go
+  std::string stream_name(core::StreamId id) const;
+  std::vector<DeviceStatus> device_status() const;
+  proto::DeviceState device_state(const DeviceStatus& status) const;
+  std::filesystem::path capture_directory() const;
+
+  DaemonConfig config_;
+  RunOptions options_;
+  EventSink* sink_ = nullptr;
+  std::unique_ptr<core::PipelineEngine> engine_;
+  std::unique_ptr<Recorder> recorder_;
+  std::unique_ptr<DeviceManager> devices_;
+  std::unique_ptr<ReplaySource> replay_;
+
+  mutable std::mutex mutex_;  // streams_, device_states_
+  std::vector<std::string> streams_;  // by StreamId
+  std::vector<double> rates_;         // by StreamId
+  std::map<std::uint16_t, DeviceStatus> device_states_;
+  std::uint32_t mark_id_ = 0;
+
+  // Pipeline thread only.
+  std::map<core::StreamId, std::shared_ptr<SegmentProfileData>> pending_profiles_;
+  core::EstimatorWorkspace profile_workspace_;
+  std::vector<core::Vec3> profile_buffer_;
+
+  std::atomic<bool> sample_output_{false};
+  std::atomic<bool> stop_{false};
+  std::mutex housekeeping_mutex_;
+  std::condition_variable housekeeping_wake_;
+  std::thread housekeeping_;
+};
+
+}  // namespace gaitd::daemon

@@ -1,0 +1,147 @@
+#include "daemon/gaitd/replay_source.hpp"
+
+#include <spdlog/spdlog.h>
+
+namespace gaitd::daemon {
+
+Expected<std::unique_ptr<ReplaySource>> ReplaySource::open(const std::filesystem::path& capture, double speed,
+                                                           core::PipelineEngine& engine, DeviceObserver& observer,
+                                                           const core::Clock& clock) {
+  auto feed = offline::CaptureFeed::open(capture);
+  if (!feed) return feed.error();
+  return std::unique_ptr<ReplaySource>(new ReplaySource(std::move(*feed), speed, engine, observer, clock));
+}
+
+ReplaySource::ReplaySource(std::unique_ptr<offline::CaptureFeed> feed, double speed, core::PipelineEngine& engine,
+                           DeviceObserver& observer, const core::Clock& clock)
+    : feed_(std::move(feed)), speed_(speed), engine_(engine), observer_(observer), clock_(clock), host_(*this) {}
+
+ReplaySource::~ReplaySource() { stop(); }
+
+void ReplaySource::start() {
+  thread_ = std::thread([this] { run(); });
+}
+
+void ReplaySource::stop() {
+  stop_.store(true);
+  if (thread_.joinable()) thread_.join();
+}
+
+std::vector<DeviceStatus> ReplaySource::status() const {
+  std::lock_guard lock(mutex_);
+  return devices_;
+}
+
+template <class Push>
+void ReplaySource::push_blocking(Push&& push) {
+  // A replay must not lose what the live run processed: wait for the pipeline instead of dropping.
+  while (!push()) {
+    if (stop_.load()) return;
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+}
+
+void ReplaySource::on_stream(std::size_t stream, const core::StreamInfo& info) {
+  auto input = engine_.add_stream(info);
+  if (inputs_.size() <= stream) inputs_.resize(stream + 1, nullptr);
+  if (!input) {
+    spdlog::error("replay: {}: {}", info.name, input.error().message);
+    return;
+  }
+  inputs_[stream] = *input;
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& d : devices_)
+      if (info.name.rfind(d.name + "/", 0) == 0 || d.info.id == info.device) d.streams.push_back(info.name);
+  }
+  observer_.on_stream_added((*input)->id(), info);
+}
+
+void ReplaySource::on_sample(std::size_t stream, const core::RawSample& sample) {
+  if (stream >= inputs_.size() || inputs_[stream] == nullptr) return;
+  core::StreamInput* input = inputs_[stream];
+  push_blocking([&] { return input->push_sample(sample); });
+}
+
+void ReplaySource::on_command(std::size_t stream, const core::StreamCommand& command) {
+  if (stream >= inputs_.size() || inputs_[stream] == nullptr) return;
+  core::StreamInput* input = inputs_[stream];
+  push_blocking([&] { return input->push_command(command); });
+}
+
+void ReplaySource::publish_device(std::size_t index) {
+  DeviceStatus copy;
+  {
+    std::lock_guard lock(mutex_);
+    if (index >= devices_.size()) return;
+    DeviceStatus& d = devices_[index];
+    if (index < host_.devices().size() && host_.devices()[index].session) {
+      d.info = host_.devices()[index].session->device();
+      d.stats = host_.devices()[index].session->stats();
+    }
+    copy = d;
+  }
+  observer_.on_device_status(copy);
+}
+
+void ReplaySource::run() {
+  offline::FeedRecord record;
+  std::int64_t first_host_ns = 0;
+  bool have_first = false;
+  const std::int64_t start_ns = clock_.now_ns();
+  std::uint64_t records = 0;
+  while (!stop_.load()) {
+    auto more = feed_->next(record);
+    if (!more) {
+      spdlog::error("replay: {}", more.error().message);
+      break;
+    }
+    if (!*more) break;
+    if (speed_ > 0.0) {
+      if (!have_first) {
+        first_host_ns = record.host_ns;
+        have_first = true;
+      }
+      const auto due = start_ns + static_cast<std::int64_t>(static_cast<double>(record.host_ns - first_host_ns) / speed_);
+      while (!stop_.load()) {
+        const std::int64_t wait = due - clock_.now_ns();
+        if (wait <= 0) break;
+        std::this_thread::sleep_for(std::chrono::nanoseconds(std::min<std::int64_t>(wait, 50'000'000)));
+      }
+    }
+    if (record.kind == offline::FeedRecord::Kind::kDeviceAdded) {
+      std::lock_guard lock(mutex_);
+      if (devices_.size() <= record.device) devices_.resize(record.device + 1u);
+      DeviceStatus& d = devices_[record.device];
+      d.index = record.device;
+      d.driver = record.driver;
+      d.port = record.port;
+      d.name = record.name;
+      d.path = feed_->header().name;
+      d.state = DeviceState::kStreaming;
+    }
+    if (auto applied = host_.apply(record); !applied) {
+      spdlog::error("replay: {}", applied.error().message);
+      break;
+    }
+    if (record.kind == offline::FeedRecord::Kind::kDeviceAdded) publish_device(record.device);
+    if (++records % 4096 == 0) {
+      std::lock_guard lock(mutex_);
+      for (std::size_t i = 0; i < devices_.size() && i < host_.devices().size(); ++i)
+        if (host_.devices()[i].session) devices_[i].stats = host_.devices()[i].session->stats();
+    }
+  }
+  // The capture is over: its devices are gone, as an unplugged device would be.
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& d : devices_) {
+      d.state = DeviceState::kLost;
+      d.last_error = "replay finished";
+    }
+  }
+  for (std::size_t i = 0; i < devices_.size(); ++i) publish_device(i);
+  finished_.store(true);
+  spdlog::info("replay: finished after {} records", records);
+}
+
+}  // namespace gaitd::daemon
