@@ -5,6 +5,10 @@ gaitd_test(test_daemon_server SOURCES server_test.cpp LIBS gaitd_daemon LABELS u
 gaitd_test(test_gaitd_process SOURCES gaitd_process_test.cpp LIBS gaitd_daemon LABELS system)
 target_compile_definitions(test_gaitd_process PRIVATE GAITD_BINARY="$<TARGET_FILE:gaitd>")
 add_dependencies(test_gaitd_process gaitd)
+# gaitctl: renderings, and the real binary against a real server with a scripted backend.
+gaitd_test(test_gaitctl SOURCES gaitctl_test.cpp LIBS gaitctl_commands gaitd_daemon LABELS unit concurrency)
+target_compile_definitions(test_gaitctl PRIVATE GAITCTL_BINARY="$<TARGET_FILE:gaitctl>")
+add_dependencies(test_gaitctl gaitctl)
 # The installed units, checked by systemd's own tools (label system: needs the gaitd binary built).
 add_test(NAME daemon_systemd_units
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_units.sh ${CMAKE_COMMAND} ${PROJECT_BINARY_DIR})

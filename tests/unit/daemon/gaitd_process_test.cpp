@@ -12,76 +12,16 @@
 
 #include <gmock/gmock.h>
 
+#include "process.hpp"
 #include "test_support.hpp"
-
-extern char** environ;
 
 namespace gaitd::daemon {
 namespace {
 
 using test::LineClient;
+using test::Process;
+using test::read_file;
 using ::testing::HasSubstr;
-
-// A child process with its stdout+stderr in a file.
-class Process {
- public:
-  Process(const std::vector<std::string>& argv, const std::vector<std::string>& extra_env, const std::string& log) {
-    std::vector<std::string> env;
-    for (char** e = environ; *e != nullptr; ++e) {
-      const std::string_view v(*e);
-      // The test controls these; inherited values would change what gaitd does.
-      if (v.rfind("NOTIFY_SOCKET=", 0) == 0 || v.rfind("LISTEN_", 0) == 0 || v.rfind("GAITD_SOCKET=", 0) == 0 ||
-          v.rfind("INVOCATION_ID=", 0) == 0 || v.rfind("JOURNAL_STREAM=", 0) == 0 || v.rfind("WATCHDOG_", 0) == 0)
-        continue;
-      env.emplace_back(v);
-    }
-    for (const auto& e : extra_env) env.push_back(e);
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    std::vector<char*> envp;
-    for (auto& e : env) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-    const int r = posix_spawn(&pid_, args[0], &actions, nullptr, args.data(), envp.data());
-    posix_spawn_file_actions_destroy(&actions);
-    if (r != 0) {
-      ADD_FAILURE() << "posix_spawn " << argv[0] << ": " << std::strerror(r);
-      pid_ = -1;
-    }
-  }
-  ~Process() {
-    if (pid_ > 0 && !exited_) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  pid_t pid() const { return pid_; }
-  void signal(int sig) { ::kill(pid_, sig); }
-  // The exit code, or -1 on timeout / abnormal end.
-  int wait(std::chrono::seconds timeout = std::chrono::seconds(30)) {
-    int status = 0;
-    const bool done = test::eventually(
-        [&] { return ::waitpid(pid_, &status, WNOHANG) == pid_; }, std::chrono::duration_cast<std::chrono::milliseconds>(timeout));
-    if (!done) return -1;
-    exited_ = true;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-  bool exited_ = false;
-};
-
-std::string read_file(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 std::string gaitd_binary() { return GAITD_BINARY; }
 

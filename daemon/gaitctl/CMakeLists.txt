@@ -1,0 +1,14 @@
+# gaitctl: the client and offline tool. Each subcommand is a cmd_<name>.cpp listed in commands.cpp;
+# the sources are globbed so a new subcommand file joins by appearing here.
+include(GNUInstallDirs)
+file(GLOB gaitctl_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM gaitctl_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_library(gaitctl_commands STATIC ${gaitctl_sources})
+target_link_libraries(gaitctl_commands PUBLIC gaitd_daemon gaitd_proto gaitd_warnings CLI11::CLI11)
+if(TARGET gaitd_offline)
+  target_link_libraries(gaitctl_commands PUBLIC gaitd_offline)
+endif()
+
+add_executable(gaitctl main.cpp)
+target_link_libraries(gaitctl PRIVATE gaitctl_commands gaitd_warnings)
+install(TARGETS gaitctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

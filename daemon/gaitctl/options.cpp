@@ -1,0 +1,48 @@
+#include "daemon/gaitctl/options.hpp"
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "daemon/gaitd/socket_path.hpp"
+
+namespace gaitd::gaitctl {
+
+void add_socket_option(CLI::App& sub, std::string& socket) {
+  sub.add_option("--socket", socket, "gaitd's socket (default: $GAITD_SOCKET, a user gaitd, /run/gaitd/gaitd.sock)")
+      ->type_name("PATH");
+}
+
+std::string resolve_socket(const std::string& flag) {
+  return daemon::client_socket_path(flag, daemon::SocketEnvironment::current());
+}
+
+void add_format_option(CLI::App& sub, std::string& format) {
+  sub.add_option("--format", format, "table (default on a terminal) or json (NDJSON, default otherwise)")
+      ->type_name("table|json")
+      ->check(CLI::IsMember({"table", "json"}));
+}
+
+bool table_output(const std::string& format) {
+  if (format == "table") return true;
+  if (format == "json") return false;
+  return ::isatty(STDOUT_FILENO) == 1;
+}
+
+void add_stream_option(CLI::App& sub, std::vector<std::string>& streams) {
+  sub.add_option("--stream", streams, "streams to act on, a glob such as 'shimmer3-*/accel_ln' (repeatable; default all)")
+      ->type_name("GLOB");
+}
+
+void put_streams(Json& fields, const std::vector<std::string>& streams) {
+  if (!streams.empty()) fields["streams"] = streams;
+}
+
+bool print_line(const std::string& line) {
+  if (std::fwrite(line.data(), 1, line.size(), stdout) != line.size()) return false;
+  if (std::fputc('\n', stdout) == EOF) return false;
+  return std::fflush(stdout) == 0;
+}
+
+}  // namespace gaitd::gaitctl
