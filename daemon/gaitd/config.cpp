@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <fstream>
@@ -584,6 +585,27 @@ DaemonConfig load_config(const std::optional<std::filesystem::path>& explicit_pa
   std::error_code ec;
   if (std::filesystem::exists(kDefaultConfigPath, ec)) return load_config_file(kDefaultConfigPath);
   return DaemonConfig{};
+}
+
+PathEnvironment PathEnvironment::current() {
+  auto env = [](const char* name) {
+    const char* v = std::getenv(name);
+    return v != nullptr ? std::string(v) : std::string();
+  };
+  PathEnvironment e;
+  e.state_directory = env("STATE_DIRECTORY");
+  if (const auto colon = e.state_directory.find(':'); colon != std::string::npos) e.state_directory.resize(colon);
+  e.xdg_state_home = env("XDG_STATE_HOME");
+  e.home = env("HOME");
+  return e;
+}
+
+std::string capture_directory(const CaptureConfig& capture, const PathEnvironment& env) {
+  if (!capture.directory.empty()) return capture.directory;
+  if (!env.state_directory.empty()) return env.state_directory + "/captures";
+  if (!env.xdg_state_home.empty()) return env.xdg_state_home + "/gaitd/captures";
+  if (!env.home.empty()) return env.home + "/.local/state/gaitd/captures";
+  return "/var/lib/gaitd/captures";
 }
 
 std::string expand_capture_name(std::string_view pattern, std::string_view name, std::int64_t unix_seconds,

@@ -94,6 +94,21 @@ DaemonConfig load_config_file(const std::filesystem::path& path);
 // if it exists, else the built-in defaults.
 DaemonConfig load_config(const std::optional<std::filesystem::path>& explicit_path);
 
+// Where captures go: [capture] directory if set, else $STATE_DIRECTORY/captures (systemd's
+// StateDirectory=, first entry), else $XDG_STATE_HOME/gaitd/captures, else
+// $HOME/.local/state/gaitd/captures. Environment values are passed in (tests); capture_directory()
+// reads the process's.
+struct PathEnvironment {
+  std::string state_directory;
+  std::string xdg_state_home;
+  std::string home;
+  static PathEnvironment current();
+};
+std::string capture_directory(const CaptureConfig& capture, const PathEnvironment& env);
+inline std::string capture_directory(const CaptureConfig& capture) {
+  return capture_directory(capture, PathEnvironment::current());
+}
+
 // Expands [capture] file_name for one capture. Placeholders: {date} (YYYYMMDD, UTC), {time}
 // (HHMMSS, UTC), {name} (session name, "session" if empty), {host}, {seq} (4 digits).
 std::string expand_capture_name(std::string_view pattern, std::string_view name, std::int64_t unix_seconds,

@@ -443,6 +443,20 @@ TEST_F(ConfigFileTest, ShippedExampleParses) {
   EXPECT_EQ(c.server.socket_mode, 0660u);
 }
 
+TEST(CaptureDirectory, Resolution) {
+  CaptureConfig c;
+  PathEnvironment env;
+  EXPECT_EQ(capture_directory(c, env), "/var/lib/gaitd/captures");
+  env.home = "/home/lab";
+  EXPECT_EQ(capture_directory(c, env), "/home/lab/.local/state/gaitd/captures");
+  env.xdg_state_home = "/home/lab/state";
+  EXPECT_EQ(capture_directory(c, env), "/home/lab/state/gaitd/captures");
+  env.state_directory = "/var/lib/gaitd";
+  EXPECT_EQ(capture_directory(c, env), "/var/lib/gaitd/captures");
+  c.directory = "/data/gait";
+  EXPECT_EQ(capture_directory(c, env), "/data/gait");
+}
+
 TEST(CaptureName, ExpandsPlaceholders) {
   // 2024-03-05 06:07:08 UTC
   EXPECT_EQ(expand_capture_name("{date}T{time}Z-{name}.gaitcap", "trial1", 1709618828, "lab", 7),
