@@ -16,10 +16,16 @@ extern const Command kMarkCommand;
 extern const Command kCalibrateCommand;
 extern const Command kRecordCommand;
 extern const Command kStatsCommand;
+extern const Command kDecodeCommand;
+extern const Command kAnalyzeCommand;
+extern const Command kSimulateCommand;
+extern const Command kCaptureCommand;
+extern const Command kReproduceCommand;
 
 namespace {
-const std::array<const Command*, 6> kCommands = {
-    &kWatchCommand, &kDevicesCommand, &kMarkCommand, &kCalibrateCommand, &kRecordCommand, &kStatsCommand,
+const std::array<const Command*, 11> kCommands = {
+    &kWatchCommand,  &kDevicesCommand, &kMarkCommand,     &kCalibrateCommand, &kRecordCommand,    &kStatsCommand,
+    &kDecodeCommand, &kAnalyzeCommand, &kSimulateCommand, &kCaptureCommand,   &kReproduceCommand,
 };
 }  // namespace
 

@@ -1,0 +1,164 @@
+// gaitctl analyze CAPTURE|RAWFILE [--driver D] [--config FILE] [--methods all|cms,msi,…]
+//                 [--format csv|jsonl] [--samples] [--output FILE] [--report FILE.html]
+// The daemon's own decoding and pipeline, offline: one row per segment and method.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "daemon/gaitctl/command.hpp"
+#include "daemon/gaitctl/offline_options.hpp"
+#include "daemon/gaitd/config.hpp"
+#include "daemon/offline/analyzer.hpp"
+#include "daemon/offline/capture_feed.hpp"
+#include "daemon/offline/raw_file_feed.hpp"
+#include "daemon/offline/report.hpp"
+
+namespace gaitd::gaitctl {
+namespace {
+
+struct AnalyzeCliOptions {
+  std::string input;
+  std::string driver;
+  std::string config;
+  std::string methods = "all";
+  std::string format = "csv";
+  bool samples = false;
+  std::string output;
+  std::string report;
+  bool no_progress = false;
+  RawStreamOptions raw;
+};
+
+int fail(int code, const std::string& message) {
+  std::fprintf(stderr, "gaitctl analyze: %s\n", message.c_str());
+  return code;
+}
+
+// A progress bar on stderr, only when it is a terminal and the input is big enough to wait for.
+struct Progress {
+  bool enabled = false;
+  void operator()(std::uint64_t position, std::uint64_t size) const {
+    if (!enabled || size == 0) return;
+    const int percent = static_cast<int>(100.0 * static_cast<double>(position) / static_cast<double>(size));
+    const int bars = percent / 4;
+    std::fprintf(stderr, "\r[%-25.*s] %3d %%", bars, "#########################", percent);
+    if (position >= size) std::fputc('\n', stderr);
+    std::fflush(stderr);
+  }
+};
+
+int run_analyze(const AnalyzeCliOptions& o) {
+  offline::AnalyzeOptions options;
+  options.format = o.format == "jsonl" ? offline::RowFormat::kJsonl : offline::RowFormat::kCsv;
+  options.samples = o.samples;
+  if (o.samples && options.format != offline::RowFormat::kJsonl)
+    return fail(kExitUsage, "--samples needs --format jsonl");
+  if (o.methods != "all") {
+    core::MethodSet set;
+    std::stringstream list(o.methods);
+    std::string name;
+    while (std::getline(list, name, ',')) {
+      const auto m = core::parse_method(name);
+      if (!m) return fail(kExitUsage, "--methods: unknown method '" + name + "' (cms, lri, lra, msi, ofi, ddi, all)");
+      set.insert(*m);
+    }
+    if (set.empty()) return fail(kExitUsage, "--methods: no method given");
+    options.methods = set;
+  }
+
+  std::unique_ptr<offline::Feed> feed;
+  std::string pipeline_source = "defaults";
+  if (!o.driver.empty()) {
+    auto session = session_options(o.raw);
+    if (!session) return fail(kExitUsage, session.error().message);
+    auto raw = offline::RawFileFeed::open(o.input, o.driver, *session);
+    if (!raw) return fail(kExitInput, raw.error().message);
+    feed = std::move(*raw);
+  } else {
+    auto capture = offline::CaptureFeed::open(o.input);
+    if (!capture)
+      return fail(kExitInput, capture.error().message + " (a raw device stream needs --driver xsens-mti|shimmer3)");
+    // Re-run with the settings the capture was recorded with, unless --config says otherwise.
+    const auto meta = nlohmann::json::parse((*capture)->header().metadata_json, nullptr, false);
+    if (o.config.empty() && meta.is_object() && meta.contains("config") && meta["config"].is_object() &&
+        meta["config"].contains("pipeline_toml") && meta["config"]["pipeline_toml"].is_string()) {
+      try {
+        options.pipeline = daemon::parse_config(meta["config"]["pipeline_toml"].get<std::string>(),
+                                                o.input + " (metadata)")
+                               .pipeline;
+        pipeline_source = "the capture's metadata";
+      } catch (const std::exception& e) {
+        return fail(kExitInput, e.what());
+      }
+    }
+    feed = std::move(*capture);
+  }
+  if (!o.config.empty()) {
+    try {
+      options.pipeline = daemon::load_config_file(o.config).pipeline;
+      pipeline_source = o.config;
+    } catch (const daemon::ConfigFileError& e) {
+      return fail(kExitInput, e.what());
+    } catch (const std::exception& e) {
+      return fail(kExitUsage, e.what());
+    }
+  }
+
+  std::ofstream file;
+  if (!o.output.empty()) {
+    file.open(o.output, std::ios::binary | std::ios::trunc);
+    if (!file) return fail(kExitRuntime, o.output + ": cannot write");
+  }
+  std::ostream& out = o.output.empty() ? std::cout : file;
+  offline::Analyzer analyzer(options, out);
+  Progress progress{!o.no_progress && ::isatty(STDERR_FILENO) && feed->size() > (16u << 20)};
+  analyzer.set_progress(progress);
+  if (!o.report.empty()) analyzer.keep_segments(true);
+  auto summary = analyzer.run(*feed);
+  int code = kExitOk;
+  if (!summary) {
+    // Rows up to the damage are written; say where it stopped.
+    std::fprintf(stderr, "gaitctl analyze: %s\n", summary.error().message.c_str());
+    code = summary.error().code == Errc::kUnsupported ? kExitUsage : kExitInput;
+  }
+  if (!o.report.empty()) {
+    offline::AnalysisReportInfo info;
+    info.input = o.input;
+    info.config = "pipeline configuration from " + pipeline_source;
+    if (auto written = offline::write_report_file(o.report, offline::render_analysis_report(analyzer.segments(), info));
+        !written)
+      return fail(kExitRuntime, written.error().message);
+  }
+  if (!out) return fail(kExitRuntime, "write error on the output");
+  return code;
+}
+
+Run setup(CLI::App& sub) {
+  auto o = std::make_shared<AnalyzeCliOptions>();
+  sub.add_option("input", o->input, "a capture (.gaitcap), or a raw device stream with --driver")->required();
+  sub.add_option("--driver", o->driver, "the input is a raw device byte stream of this family")
+      ->check(CLI::IsMember({"xsens-mti", "shimmer3"}));
+  sub.add_option("--config", o->config, "gaitd.toml whose [pipeline] to use (default: the capture's own)");
+  sub.add_option("--methods", o->methods, "all, or a comma list of cms,lri,lra,msi,ofi,ddi");
+  sub.add_option("--format", o->format, "csv (default) or jsonl")->check(CLI::IsMember({"csv", "jsonl"}));
+  sub.add_flag("--samples", o->samples, "jsonl: each segment's motion acceleration and every method's profile");
+  sub.add_option("--output", o->output, "write rows to FILE instead of stdout");
+  sub.add_option("--report", o->report, "also write a self-contained HTML report");
+  sub.add_flag("--no-progress", o->no_progress, "no progress bar on stderr");
+  add_raw_stream_options(sub, o->raw);
+  return [o] { return run_analyze(*o); };
+}
+
+}  // namespace
+
+extern const Command kAnalyzeCommand;
+const Command kAnalyzeCommand{"analyze", "offline: the daemon's pipeline on a capture or raw stream, per-segment rows",
+                              &setup};
+
+}  // namespace gaitd::gaitctl
