@@ -10,7 +10,7 @@ using namespace gaitd::core;
 
 TEST(PipelineEngine, ThreeProducerThreadsEveryEventArrivesInStreamOrder) {
   auto profile = *sim::sensor_profile("ls");
-  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{1 << 14, 1 << 14});
+  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{1 << 14, 1 << 14, {}});
   std::atomic<int> wakes{0};
   engine.set_output_callback([&] { wakes.fetch_add(1); });
   engine.start();
@@ -64,7 +64,7 @@ TEST(PipelineEngine, ThreeProducerThreadsEveryEventArrivesInStreamOrder) {
 
 TEST(PipelineEngine, FullRingDropsAndCountsInsteadOfBlocking) {
   auto profile = *sim::sensor_profile("ls");
-  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{64, 64});
+  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{64, 64, {}});
   auto input = *engine.add_stream(test::ln_stream_info(profile, "d/accel_ln"));  // engine not started
   RawSample s;
   s.flags = kAccInCounts;
