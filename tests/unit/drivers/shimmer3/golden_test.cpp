@@ -1,0 +1,245 @@
+// Golden decodes of the Shimmer3 captures in tests/data/shimmer3/ (STYLE.md rule 5): each capture
+// <name>.bin is the raw byte stream a device sent (no host bytes, as `gaitctl decode` reads it),
+// <name>.txt says what it is, <name>.golden.csv is its decoded output. The test decodes every
+// capture with Shimmer3Session — whole and in 7-byte reads — and compares with the golden text.
+//
+// Regenerate the captures (from the emulator, driven by the real driver) and the goldens with
+//   GAITD_REGENERATE_SHIMMER3_GOLDEN=1 build/release/tests/unit/drivers/shimmer3/shimmer3_golden_test
+// and say in the commit why the output changed.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+
+#include "drivers/shimmer3/driver.hpp"
+#include "drivers/shimmer3/emulator.hpp"
+#include "drivers/transport/emulated_transport.hpp"
+#include "test_support.hpp"
+
+namespace gaitd::drivers::shimmer3 {
+namespace {
+
+using testing::RecordingSink;
+namespace fs = std::filesystem;
+using Bytes = std::vector<std::uint8_t>;
+
+fs::path data_dir() {
+  const char* dir = std::getenv("GAITD_SOURCE_DIR");
+  return (dir ? fs::path(dir) : fs::path(".")) / "tests/data/shimmer3";
+}
+
+struct Capture {
+  const char* name;
+  const char* model;
+  const char* scenario;
+  bool gyro;
+  double range_g;
+  bool faults;
+  bool driver;  // true: the real driver's handshake; false: a stream that starts with the inquiry
+  const char* setup;
+};
+
+const Capture kCaptures[] = {
+    {"bts_512hz_dlhc", "shimmer3-bts", "paper:exp1", false, 8, false, true,
+     "BtStream 0.7.0, LSM303DLHC: the driver's connect sequence (dummy read lost, version, firmware, "
+     "daughter card, sensors, 512 Hz, +-8 g, rates, calibration, inquiry, start), 2 s of LN+WR+mag, "
+     "STOP ack on the last packet"},
+    {"bts_512hz_ahtr_gyro", "shimmer3-bts+imu=lsm303ahtr", "paper:exp3", true, 16, false, true,
+     "BtStream 0.7.0, LSM303AHTR (SR31-6): as bts_512hz_dlhc with the gyro and +-16 g (AH range code 1); "
+     "mag little-endian X,Y,Z"},
+    {"ls_stream_with_inquiry", "shimmer3-ls+first=kept", "paper:exp2", false, 8, false, false,
+     "LogAndStream 0.16.9 without CRC: the capture starts with the inquiry response, then the START ack "
+     "and 2 s of LN+WR+mag with 3-byte timestamps and an unsolicited status (dock) every 0.5 s"},
+    {"bts_noisy_line", "shimmer3-bts", "paper:exp1", false, 8, true, true,
+     "as bts_512hz_dlhc on a line with 1e-3 bit flips, 2 % dropped and 2 % truncated packets "
+     "(emulator faults, seed 3): resynchronisation, loss counting, and what slips through without CRC"},
+};
+
+std::string decode_to_text(const Bytes& bytes, const Capture& c, std::size_t chunk) {
+  RecordingSink sink;
+  SessionOptions options;
+  options.source = c.name;
+  Shimmer3Session session(sink, options);
+  for (std::size_t i = 0; i < bytes.size(); i += chunk)
+    session.on_bytes_in(std::span(bytes).subspan(i, std::min(chunk, bytes.size() - i)), 0);
+  std::ostringstream out;
+  char line[512];
+  for (const auto& [index, s] : sink.streams) {
+    std::snprintf(line, sizeof line, "stream,%zu,%s,%s,%.17g,%.17g,%s,%d,%d,cal %g %g %g / %g %g %g\n", index,
+                  s.name.c_str(), s.accel.model.c_str(), s.accel.rate_hz, s.accel.range, s.firmware.c_str(),
+                  int(s.has_gyro), int(s.has_mag), s.accel_cal.offset.x(), s.accel_cal.offset.y(),
+                  s.accel_cal.offset.z(), s.accel_cal.sensitivity.x(), s.accel_cal.sensitivity.y(),
+                  s.accel_cal.sensitivity.z());
+    out << line;
+  }
+  out << "stream,t,lost_before,flags,ax,ay,az,gx,gy,gz,mx,my,mz\n";
+  for (const core::RawSample& s : sink.samples) {
+    std::snprintf(line, sizeof line, "%u,%.17g,%u,%u,%g,%g,%g,%g,%g,%g,%g,%g,%g\n", unsigned(s.stream), s.t,
+                  s.lost_before, s.flags, s.acc.x(), s.acc.y(), s.acc.z(), s.gyro.x(), s.gyro.y(), s.gyro.z(),
+                  s.mag.x(), s.mag.y(), s.mag.z());
+    out << line;
+  }
+  const DecodeStats& st = session.stats();
+  std::snprintf(line, sizeof line,
+                "stats,bytes=%llu,frames=%llu,data_frames=%llu,samples=%llu,bad_checksum=%llu,bad_length=%llu,"
+                "resyncs=%llu,rejected_bytes=%llu,lost_samples=%llu,device_errors=%llu,unknown=%llu\n",
+                (unsigned long long)st.bytes, (unsigned long long)st.frames, (unsigned long long)st.data_frames,
+                (unsigned long long)st.samples, (unsigned long long)st.bad_checksum, (unsigned long long)st.bad_length,
+                (unsigned long long)st.resyncs, (unsigned long long)st.rejected_bytes,
+                (unsigned long long)st.lost_samples, (unsigned long long)st.device_errors,
+                (unsigned long long)st.unknown);
+  out << line;
+  out << "device," << session.device().id << "," << session.device().product << "," << session.device().firmware
+      << "," << session.device().hardware << "\n";
+  return out.str();
+}
+
+Bytes read_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return Bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+void write_file(const fs::path& p, const std::string& text) {
+  std::ofstream out(p, std::ios::binary);
+  out << text;
+}
+
+// --- regeneration ---
+
+// Keeps every byte read from the device: what a capture of the link holds.
+class TapTransport final : public Transport {
+ public:
+  explicit TapTransport(Transport& inner) : inner_(inner) {}
+  Expected<std::size_t> read(std::span<std::uint8_t> buffer, std::int64_t timeout_ns) override {
+    Expected<std::size_t> n = inner_.read(buffer, timeout_ns);
+    if (n) bytes.insert(bytes.end(), buffer.begin(), buffer.begin() + static_cast<std::ptrdiff_t>(*n));
+    return n;
+  }
+  Expected<void> write(std::span<const std::uint8_t> b) override { return inner_.write(b); }
+  Expected<void> set_baud(std::uint32_t baud) override { return inner_.set_baud(baud); }
+  void flush_input() override { inner_.flush_input(); }
+  std::string describe() const override { return inner_.describe(); }
+  Bytes bytes;
+
+ private:
+  Transport& inner_;
+};
+
+Bytes generate(const Capture& c) {
+  EmulatorConfig config;
+  config.model = std::string(c.model) + (c.driver ? "" : "+dock=0.5");
+  config.scenario = c.scenario;
+  config.seed = 1;
+  if (c.faults) {
+    config.faults.bit_flip_rate = 1e-3;
+    config.faults.drop_probability = 0.02;
+    config.faults.truncate_probability = 0.02;
+    config.faults.seed = 3;
+  }
+  auto created = Shimmer3Emulator::create(config);
+  EXPECT_TRUE(created);
+  if (!created) return {};
+  core::ManualClock clock(0);
+  EmulatedTransport link(std::move(*created), clock, "/dev/rfcomm0");
+  TapTransport tap(link);
+  if (c.driver) {
+    RecordingSink sink;
+    DeviceConfig dc;
+    dc.driver = "shimmer3";
+    dc.rate_hz = 512;
+    dc.wr_range_g = c.range_g;
+    if (c.gyro) dc.sensors = {"accel_ln", "accel_wr", "mag", "gyro"};
+    Shimmer3Driver driver(dc, sink, clock);
+    EXPECT_TRUE(driver.start(tap));
+    std::atomic<bool> stop{false};
+    sink.stop = &stop;
+    sink.stop_after = 2 * 1024;
+    EXPECT_TRUE(driver.stream(tap, stop));
+    sink.stop = nullptr;
+    driver.halt(tap);
+    return tap.bytes;
+  }
+  // By hand, without SET_CRC: sensors LN + mag (S0 0xA0) + WR (S1 0x10), 512 Hz, ±8 g, 1.344 kHz.
+  const auto send = [&](Bytes b) { EXPECT_TRUE(link.write(b)); };
+  const auto drain = [&](std::int64_t ns, Bytes* keep) {
+    std::array<std::uint8_t, 4096> buffer{};
+    const std::int64_t until = clock.now_ns() + ns;
+    while (clock.now_ns() < until) {
+      Expected<std::size_t> n = link.read(buffer, until - clock.now_ns());
+      if (!n) break;
+      if (keep) keep->insert(keep->end(), buffer.begin(), buffer.begin() + static_cast<std::ptrdiff_t>(*n));
+    }
+  };
+  for (Bytes command : {Bytes{0x08, 0xA0, 0x10, 0x00}, Bytes{0x05, 0x40, 0x00}, Bytes{0x09, 0x02}, Bytes{0x40, 0x09}}) {
+    send(command);
+    drain(20'000'000, nullptr);
+  }
+  Bytes out;
+  send({op::kInquiry});
+  drain(20'000'000, &out);
+  send({op::kStartStreaming});
+  drain(2'100'000'000, &out);
+  return out;
+}
+
+void regenerate() {
+  fs::create_directories(data_dir());
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  char date[32];
+  std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&now));
+  for (const Capture& c : kCaptures) {
+    const Bytes bytes = generate(c);
+    write_file(data_dir() / (std::string(c.name) + ".bin"), std::string(bytes.begin(), bytes.end()));
+    std::ostringstream header;
+    header << "capture: " << c.name << ".bin (raw bytes the device sent, no host bytes)\n"
+           << "device: gaitd emulator, model " << c.model << ", seed 1, scenario " << c.scenario << "\n"
+           << "setup: " << c.setup << "\n"
+           << "decode: gaitctl decode --driver shimmer3 " << c.name << ".bin (no options needed)\n"
+           << "generated: " << date << " by GAITD_REGENERATE_SHIMMER3_GOLDEN=1 shimmer3_golden_test\n";
+    write_file(data_dir() / (std::string(c.name) + ".txt"), header.str());
+    write_file(data_dir() / (std::string(c.name) + ".golden.csv"), decode_to_text(bytes, c, bytes.size()));
+  }
+}
+
+TEST(Shimmer3Golden, CapturesDecodeToTheirGoldenOutput) {
+  if (std::getenv("GAITD_REGENERATE_SHIMMER3_GOLDEN")) regenerate();
+  for (const Capture& c : kCaptures) {
+    const fs::path capture = data_dir() / (std::string(c.name) + ".bin");
+    ASSERT_TRUE(fs::exists(capture)) << capture << " is missing (see the regeneration command at the top)";
+    ASSERT_TRUE(fs::exists(data_dir() / (std::string(c.name) + ".txt"))) << "header of " << c.name;
+    const Bytes bytes = read_file(capture);
+    const Bytes golden_bytes = read_file(data_dir() / (std::string(c.name) + ".golden.csv"));
+    const std::string golden(golden_bytes.begin(), golden_bytes.end());
+    EXPECT_EQ(decode_to_text(bytes, c, bytes.size()), golden) << c.name;
+    EXPECT_EQ(decode_to_text(bytes, c, 7), golden) << c.name << " in 7-byte reads";
+    EXPECT_GT(std::count(golden.begin(), golden.end(), '\n'), 1000) << c.name << ": too few samples";
+  }
+}
+
+// What the passive decode learned from the handshake responses alone.
+TEST(Shimmer3Golden, RawHandshakeTeachesThePassiveSession) {
+  const Bytes bytes = read_file(data_dir() / "bts_512hz_ahtr_gyro.bin");
+  ASSERT_FALSE(bytes.empty());
+  RecordingSink sink;
+  Shimmer3Session session(sink, SessionOptions{});
+  session.on_bytes_in(bytes, 0);
+  ASSERT_TRUE(session.firmware());
+  EXPECT_EQ(session.firmware()->id, kFwBtStream);
+  EXPECT_EQ(session.timestamp_bytes(), 2);
+  EXPECT_EQ(session.imu(), ImuGeneration::kLsm303ahtr);
+  ASSERT_GE(sink.index_of("/accel_wr"), 0);
+  const core::StreamInfo& wr = sink.streams[static_cast<std::size_t>(sink.index_of("/accel_wr"))];
+  EXPECT_DOUBLE_EQ(wr.accel.range, 16 * core::kStandardGravity);
+  EXPECT_TRUE(wr.has_gyro);
+  EXPECT_EQ(session.stats().rejected_bytes, 0u);
+  EXPECT_GE(sink.samples.size(), 2u * 1024u);
+}
+
+}  // namespace
+}  // namespace gaitd::drivers::shimmer3
