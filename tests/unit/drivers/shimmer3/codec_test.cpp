@@ -4,6 +4,9 @@
 
 #include <cmath>
 #include <gtest/gtest.h>
+
+#include <boost/crc.hpp>
+#include <random>
 #include <numbers>
 
 #include "drivers/shimmer3/crc.hpp"
@@ -37,6 +40,19 @@ TEST(Shimmer3Crc, SimulatorResponsesIncludeTheAck) {
   EXPECT_EQ(with_crc(hex("ff 02 80 02 02 ff 01 08 00 01"), 1), hex("ff 02 80 02 02 ff 01 08 00 01 86"));
   EXPECT_EQ(with_crc(hex("ff 8a 71 21"), 1), hex("ff 8a 71 21 f4"));
   EXPECT_EQ(with_crc(hex("ff 8a 94 24 0b 80"), 1), hex("ff 8a 94 24 0b 80 61"));
+}
+
+TEST(Shimmer3Crc, AgreesWithBoostCrcOnEveryLength) {
+  // The sliced implementation against the library's bit-exact CRC-16/CCITT (init 0xB0CA).
+  std::mt19937 rng(5);
+  for (std::size_t n = 0; n < 300; ++n) {
+    std::vector<std::uint8_t> bytes(n);
+    for (auto& b : bytes) b = static_cast<std::uint8_t>(rng());
+    boost::crc_optimal<16, 0x1021, 0xB0CA, 0, false, false> reference;
+    reference.process_bytes(bytes.data(), bytes.size());
+    if (n % 2 != 0) reference.process_byte(0);
+    EXPECT_EQ(shimmer_crc(bytes), reference.checksum()) << n;
+  }
 }
 
 TEST(Shimmer3Crc, OddLengthIsPaddedWithZero) {
