@@ -519,6 +519,13 @@ bool XsensSession::advance_timing(bool has_ticks, std::uint32_t fine, bool has_c
   }
   t.inconsistent_streak = 0;
 
+  // Without timestamps, time is counted in sample periods; a rate change mid-run starts a new
+  // segment so time stays continuous (and exact within a segment).
+  if (period != t.segment_period) {
+    t.segment_start += double(t.index) * t.segment_period;
+    t.index = 0;
+    t.segment_period = period;
+  }
   t.index += steps;
   if (t.have_ticks) {
     t.ticks += dt > 0 ? static_cast<std::uint64_t>(dt) : steps * tps;
@@ -535,7 +542,8 @@ bool XsensSession::advance_timing(bool has_ticks, std::uint32_t fine, bool has_c
   out.counter = t.counter;
   out.lost_before =
       static_cast<std::uint32_t>(std::min<std::uint64_t>(steps - 1, std::numeric_limits<std::uint32_t>::max()));
-  out.t = t.t_offset + (t.have_ticks ? double(t.ticks) / kTicksPerSecond : double(t.index) * period);
+  out.t = t.t_offset +
+          (t.have_ticks ? double(t.ticks) / kTicksPerSecond : t.segment_start + double(t.index) * t.segment_period);
   t.last_t = out.t;
   t.last_host_ns = host_ns;
   return true;

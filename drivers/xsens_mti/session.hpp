@@ -79,9 +79,11 @@ class XsensSession final : public Session {
     std::uint32_t last_coarse = 0;
     std::uint64_t ticks = 0;  // unwrapped 10 kHz ticks since the anchor
     std::uint16_t last_counter = 0;
-    std::uint64_t counter = 0;  // unwrapped counter
-    std::uint64_t index = 0;    // sample periods since the anchor
-    double t_offset = 0.0;      // device time of the anchor (s)
+    std::uint64_t counter = 0;    // unwrapped counter
+    std::uint64_t index = 0;      // sample periods since the segment start
+    double segment_start = 0.0;   // s since the anchor, where the current rate began
+    double segment_period = 0.0;  // s per sample in this segment
+    double t_offset = 0.0;        // device time of the anchor (s)
     double last_t = 0.0;
     std::int64_t last_host_ns = 0;
     int inconsistent_streak = 0;

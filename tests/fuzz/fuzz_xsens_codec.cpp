@@ -8,6 +8,7 @@
 // goes backwards and finite values.
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <span>
 
@@ -21,8 +22,10 @@ namespace {
 using namespace gaitd;                  // NOLINT(google-build-using-namespace)
 using namespace gaitd::drivers::xsens;  // NOLINT(google-build-using-namespace)
 
-void check(bool ok) {
-  if (!ok) std::abort();
+void check(bool ok, const char* what) {
+  if (ok) return;
+  std::fprintf(stderr, "fuzz_xsens_codec: invariant violated: %s\n", what);
+  std::abort();
 }
 
 bool finite(const core::Vec3& v) {
@@ -32,14 +35,15 @@ bool finite(const core::Vec3& v) {
 class CheckingSink final : public drivers::SessionSink {
  public:
   void on_stream(std::size_t index, const core::StreamInfo& info) override {
-    check(index == 0);
-    check(!info.name.empty());
-    check(std::isfinite(info.accel.rate_hz) && info.accel.rate_hz >= 0.0);
+    check(index == 0, "single stream index 0");
+    check(!info.name.empty(), "stream has a name");
+    check(std::isfinite(info.accel.rate_hz) && info.accel.rate_hz >= 0.0, "finite rate");
   }
   void on_sample(const core::RawSample& s) override {
-    check(std::isfinite(s.t));
-    check(finite(s.acc) && finite(s.gyro) && finite(s.mag) && std::isfinite(s.temperature));
-    check(samples == 0 || s.t >= last_t);  // device time never runs backwards, across runs too
+    check(std::isfinite(s.t), "finite t");
+    check(finite(s.acc) && finite(s.gyro) && finite(s.mag) && std::isfinite(s.temperature), "finite values");
+    if (samples != 0 && s.t < last_t) std::fprintf(stderr, "t %.17g after %.17g\n", s.t, last_t);
+    check(samples == 0 || s.t >= last_t, "t never decreases");  // device time never runs backwards, across runs too
     last_t = s.t;
     ++samples;
   }
@@ -80,19 +84,19 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     bytes = bytes.subspan(n);
   }
   const drivers::DecodeStats& st = session.stats();
-  check(st.bytes == in_bytes);
-  check(st.rejected_bytes <= st.bytes);
-  check(st.samples == sink.samples);
-  check(st.data_frames <= st.frames);
+  check(st.bytes == in_bytes, "bytes counted");
+  check(st.rejected_bytes <= st.bytes, "rejected <= received");
+  check(st.samples == sink.samples, "samples counted");
+  check(st.data_frames <= st.frames, "data frames <= frames");
 
   // The parsers on the raw payload as well.
   const std::span<const std::uint8_t> payload(data + 8, size - 8);
   Mtdata2Data d;
   if (parse_mtdata2(payload, d) == Mtdata2Status::kOk)
-    check(!(d.fields & kFieldAcceleration) || (d.acc_xdi & xdi::kTypeMask) == xdi::kAcceleration);
+    check(!(d.fields & kFieldAcceleration) || (d.acc_xdi & xdi::kTypeMask) == xdi::kAcceleration, "acc XDI");
   if (auto layout = legacy_layout(mode, settings)) {
     LegacyData legacy;
-    if (parse_mtdata(payload, *layout, legacy)) check(layout->length == payload.size());
+    if (parse_mtdata(payload, *layout, legacy)) check(layout->length == payload.size(), "legacy length");
   }
   (void)Configuration::parse(payload);
   (void)parse_output_configuration(payload);
