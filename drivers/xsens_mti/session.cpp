@@ -132,7 +132,7 @@ double XsensSession::rate_hz() const {
   return 0.0;
 }
 
-void XsensSession::message_once(bool& flag, const std::string& text) {
+void XsensSession::message_once(bool& flag, std::string_view text) {
   if (flag) return;
   flag = true;
   sink_.on_device_message(text);
@@ -696,9 +696,11 @@ void XsensSession::handle_mtdata(const Frame& frame, std::int64_t host_ns) {
     return;
   }
   if (!(d.fields & (kLegacyAcc | kLegacyRaw))) {
-    char text[120];
-    std::snprintf(text, sizeof text, "legacy output mode 0x%04X carries no acceleration: no samples", layout_->mode);
-    message_once(told_no_acc_, text);
+    if (!told_no_acc_) {
+      char text[120];
+      std::snprintf(text, sizeof text, "legacy output mode 0x%04X carries no acceleration: no samples", layout_->mode);
+      message_once(told_no_acc_, text);
+    }
     return;
   }
   core::RawSample s;

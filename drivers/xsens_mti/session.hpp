@@ -106,7 +106,8 @@ class XsensSession final : public Session {
   void update_legacy_layout();
   void update_stream();
   void publish_device_info();
-  void message_once(bool& flag, const std::string& text);
+  // string_view: no allocation when the message was already given (called on the data path).
+  void message_once(bool& flag, std::string_view text);
   void sync_stats();
 
   SessionSink& sink_;

@@ -14,3 +14,8 @@ gaitd_test(test_xsens_golden
   SOURCES test_golden.cpp
   LIBS gaitd_drivers
   LABELS unit)
+# Its own executable: it replaces the global operator new to count allocations.
+gaitd_test(test_xsens_no_alloc
+  SOURCES test_no_alloc.cpp
+  LIBS gaitd_drivers
+  LABELS unit)

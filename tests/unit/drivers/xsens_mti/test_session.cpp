@@ -62,7 +62,8 @@ TEST(XsensSession, LegacyStreamWithConfigurationAtItsHead) {
 
 TEST(XsensSession, LegacyWithoutConfigurationNeedsOptions) {
   Bytes stream;
-  for (int i = 0; i < 3; ++i) append(stream, legacy_frame(static_cast<std::uint16_t>(i), acc_of(i), {}, {}));
+  for (int i = 0; i < 3; ++i)
+    append(stream, legacy_frame(static_cast<std::uint16_t>(i), acc_of(i), core::Vec3::Zero(), core::Vec3::Zero()));
   {
     RecordingSink sink;
     XsensSession session(sink, {});
@@ -91,7 +92,8 @@ TEST(XsensSession, LegacyLostSamplesFromCounterJumps) {
   RecordingSink sink;
   XsensSession session(sink, options);
   Bytes stream;
-  for (std::uint16_t c : {10, 11, 14, 15, 20}) append(stream, legacy_frame(c, acc_of(c), {}, {}));
+  for (std::uint16_t c : {10, 11, 14, 15, 20})
+    append(stream, legacy_frame(c, acc_of(c), core::Vec3::Zero(), core::Vec3::Zero()));
   session.on_bytes_in(stream, 0);
   ASSERT_EQ(sink.samples.size(), 5u);
   EXPECT_EQ(sink.samples[2].lost_before, 2u);
@@ -117,11 +119,12 @@ TEST(XsensSession, LearnsLegacyOutputFromHostRequestsAndEmptyAcks) {
   host(mid::kPeriod, Bytes{0x03, 0xC0});  // 960 → 120 Hz
   device(make_frame(mid::kPeriodAck));
   // Data still arriving from the previous configuration before GoToMeasurement is not decoded.
-  device(legacy_frame(1, acc_of(1), {}, {}));
+  device(legacy_frame(1, acc_of(1), core::Vec3::Zero(), core::Vec3::Zero()));
   EXPECT_EQ(session.frames_ignored_in_config(), 1u);
   host(mid::kGoToMeasurement, {});
   device(make_frame(mid::kGoToMeasurementAck));
-  for (int i = 0; i < 4; ++i) device(legacy_frame(static_cast<std::uint16_t>(100 + i), acc_of(i), {}, {}));
+  for (int i = 0; i < 4; ++i)
+    device(legacy_frame(static_cast<std::uint16_t>(100 + i), acc_of(i), core::Vec3::Zero(), core::Vec3::Zero()));
   EXPECT_EQ(session.output_mode(), om::kCalibrated);
   EXPECT_EQ(session.output_settings(), os::kTimestampSampleCounter);
   EXPECT_EQ(session.period(), 960);
