@@ -113,9 +113,11 @@ Expected<std::unique_ptr<Shimmer3Emulator>> Shimmer3Emulator::create(const Emula
   Expected<core::sim::Scenario> scenario = core::sim::Scenario::parse(config.scenario, config.seed);
   if (!scenario) return scenario.error();
   scenario->repeat(config.repeat);
-  Expected<core::sim::SensorProfile> ln = core::sim::sensor_profile("ls");
+  // LN accel samples from profile "ls", WR accel from "wr" (Table 3), in the requested variant.
+  const std::string variant = config.profile.empty() ? "" : ":" + config.profile;
+  Expected<core::sim::SensorProfile> ln = core::sim::sensor_profile("ls" + variant);
   if (!ln) return ln.error();
-  Expected<core::sim::SensorProfile> wr = core::sim::sensor_profile("wr");
+  Expected<core::sim::SensorProfile> wr = core::sim::sensor_profile("wr" + variant);
   if (!wr) return wr.error();
   if (config.rate_hz != 0.0 && rate_to_ticks(config.rate_hz) == 0)
     return make_error(Errc::kInvalidArgument, "rate " + std::to_string(config.rate_hz) + " Hz is not a Shimmer3 rate");
@@ -214,6 +216,16 @@ bool Shimmer3Emulator::connected(std::int64_t now_ns) const {
 
 void Shimmer3Emulator::follow_link(std::int64_t now_ns) {
   const bool down = !connected(now_ns);
+  const FaultConfig& f = config_.faults;
+  if (!disconnect_seen_ && f.disconnect_at_s >= 0.0 && device_s(now_ns) >= f.disconnect_at_s) {
+    // The host may not call while the device is away (EmulatorHost only polls connected()), so
+    // the first call after the disconnect time does what the disconnect did.
+    disconnect_seen_ = true;
+    link_down_ = true;
+    stop_sensing();
+    queue_.clear();
+    if (down) return;
+  }
   if (down && !link_down_) {
     // BT disconnect stops sensing (BTS Port1_ISR, §6); what was queued is lost with the link.
     link_down_ = true;
