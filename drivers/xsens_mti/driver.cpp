@@ -173,9 +173,10 @@ Expected<void> XsensDriver::go_to_config(Transport& transport) {
       if (auto sent = send(transport, mid::kGoToConfig); !sent) return sent.error();
       auto came = pump(transport, std::min(deadline, clock_.now_ns() + timing_.goto_config_retry_ns));
       if (!came) {
-        if (phase == 1 && came.error().code == Errc::kClosed)
+        if (phase == 1 && came.error().code == Errc::kClosed) {
           return fail(Errc::kClosed,
                       "the device vanished after Reset (a native-USB MTi re-enumerates, xbus.md §5): reconnect");
+        }
         return came.error();
       }
       if (awaited_.got) {
@@ -196,10 +197,11 @@ Expected<void> XsensDriver::configure_mtdata2(Transport& transport, bool& unsupp
   unsupported = false;
   const double rate = config_.rate_hz > 0.0 ? config_.rate_hz : 400.0;
   const double whole = std::round(rate);
-  if (whole != rate || whole < 1 || whole > 400 || 400 % static_cast<int>(whole) != 0)
+  if (whole != rate || whole < 1 || whole > 400 || 400 % static_cast<int>(whole) != 0) {
     return fail(Errc::kInvalidArgument, "rate = " + std::to_string(rate) +
                                             ": MTData2 devices output at rates that divide 400 Hz "
                                             "(1, 2, 4, 5, 8, 10, 16, 20, 25, 40, 50, 80, 100, 200, 400)");
+  }
   const auto hz = static_cast<std::uint16_t>(whole);
   std::vector<OutputEntry> entries = {
       {xdi::kPacketCounter, 0xFFFF}, {xdi::kSampleTimeFine, 0xFFFF}, {xdi::kAcceleration, hz}};
@@ -214,9 +216,10 @@ Expected<void> XsensDriver::configure_mtdata2(Transport& transport, bool& unsupp
     return ack.error();
   }
   if (auto applied = parse_output_configuration(*ack)) {
-    for (const OutputEntry& e : *applied)
+    for (const OutputEntry& e : *applied) {
       if ((e.xdi & xdi::kTypeMask) == xdi::kAcceleration && e.frequency != hz)
         logger()->warn("xsens-mti on {}: asked for {} Hz, the device applied {} Hz", port_, hz, e.frequency);
+    }
   }
   return {};
 }
@@ -226,9 +229,10 @@ Expected<void> XsensDriver::configure_legacy(Transport& transport) {
   const double period = std::round(115200.0 / rate);  // units of 1/115200 s (xbus.md §2 SetPeriod)
   if (!(period >= 225 && period <= 65535))
     return fail(Errc::kInvalidArgument, "rate = " + std::to_string(rate) + ": the legacy MTi samples at 1.76–512 Hz");
-  if (std::abs(115200.0 / period - rate) > 1e-9 * rate)
+  if (std::abs(115200.0 / period - rate) > 1e-9 * rate) {
     logger()->warn("xsens-mti on {}: {} Hz is not a whole period; the device runs at {:.4f} Hz", port_, rate,
                    115200.0 / period);
+  }
   std::vector<std::uint8_t> payload;
   put_u16(payload, output_mode::kCalibrated);
   if (auto r = request(transport, mid::kOutputMode, payload, mid::kOutputModeAck); !r) return r.error();
@@ -267,12 +271,13 @@ Expected<void> XsensDriver::start(Transport& transport) {
   if (!config_.sensors.empty()) {
     want_gyro_ = want_mag_ = false;
     for (const std::string& s : config_.sensors) {
-      if (s == "gyr" || s == "gyro")
+      if (s == "gyr" || s == "gyro") {
         want_gyro_ = true;
-      else if (s == "mag")
+      } else if (s == "mag") {
         want_mag_ = true;
-      else if (s != "acc")
+      } else if (s != "acc") {
         return fail(Errc::kInvalidArgument, "sensors: unknown sensor '" + s + "' (acc, gyr, mag)");
+      }
     }
   }
 

@@ -124,9 +124,10 @@ std::unique_ptr<XsensEmulator> XsensEmulator::create(const EmulatorConfig& confi
   e->reset_settings();
   if (model == Model::kMti100) {
     // IMU defaults at the configured rate ([LLCP] Table 2).
-    for (OutputEntry& entry : e->output_)
+    for (OutputEntry& entry : e->output_) {
       if (!is_forced(entry.xdi & xdi::kTypeMask))
         entry.frequency = static_cast<std::uint16_t>(std::min<double>(rate, max_rate(entry.xdi & xdi::kTypeMask)));
+    }
     e->frame_rate_ = static_cast<std::uint32_t>(rate);
   }
   return e;
@@ -663,12 +664,13 @@ void XsensEmulator::build_mtdata(const core::sim::SimulatedSample& s, SentSample
     // The emulated sensor is mounted level: identity orientation in every representation.
     static constexpr double kQuaternion[4] = {1, 0, 0, 0};
     static constexpr double kMatrix[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-    for (int i = 0; i < layout->orientation_values; ++i)
+    for (int i = 0; i < layout->orientation_values; ++i) {
       write_real(payload_,
                  layout->orientation_values == 4   ? kQuaternion[i]
                  : layout->orientation_values == 9 ? kMatrix[i]
                                                    : 0.0,
                  precision);
+    }
   }
   if (mode_ & output_mode::kAuxiliary) {
     if (!(settings_ & output_settings::kNoAin1)) put_u16(payload_, 0);

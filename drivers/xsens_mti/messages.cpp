@@ -72,10 +72,11 @@ std::optional<std::uint64_t> parse_device_id(std::span<const std::uint8_t> paylo
 
 std::string device_name(std::uint64_t device_id) {
   char text[32];
-  if (device_id <= 0xFFFFFFFFull)
+  if (device_id <= 0xFFFFFFFFull) {
     std::snprintf(text, sizeof text, "mti-%08X", static_cast<unsigned>(device_id));
-  else
+  } else {
     std::snprintf(text, sizeof text, "mti-%016llX", static_cast<unsigned long long>(device_id));
+  }
   return text;
 }
 

@@ -202,7 +202,7 @@ void XsensSession::update_stream() {
   if (options_.accel_calibration) info.accel_cal = *options_.accel_calibration;
   info.mag_unit = info.has_mag ? core::MagUnit::kArbitrary : core::MagUnit::kNone;
   if (!streams_.empty() && same_stream(streams_[0], info)) return;
-  streams_.assign(1, std::move(info));
+  streams_.assign(1, info);
   sink_.on_stream(0, streams_[0]);
 }
 
@@ -341,10 +341,11 @@ void XsensSession::handle_in(const Frame& frame, std::int64_t host_ns) {
       reanchor(host_ns);
       break;
     case mid::kOutputModeAck:
-      if (p.size() == 2)
+      if (p.size() == 2) {
         mode_ = load_u16(p.data());
-      else if (p.empty() && pending_mode_)
+      } else if (p.empty() && pending_mode_) {
         mode_ = *pending_mode_;
+      }
       pending_mode_.reset();
       // OutputMode exists on the legacy MTi (deprecated on Mk4, xbus.md §2)
       if (kind_ == OutputKind::kUnknown) set_kind(OutputKind::kLegacy);
@@ -352,29 +353,32 @@ void XsensSession::handle_in(const Frame& frame, std::int64_t host_ns) {
       if (!streams_.empty()) update_stream();
       break;
     case mid::kOutputSettingsAck:
-      if (p.size() == 4)
+      if (p.size() == 4) {
         settings_ = load_u32(p.data());
-      else if (p.empty() && pending_settings_)
+      } else if (p.empty() && pending_settings_) {
         settings_ = *pending_settings_;
+      }
       pending_settings_.reset();
       if (kind_ == OutputKind::kUnknown) set_kind(OutputKind::kLegacy);
       update_legacy_layout();
       if (!streams_.empty()) update_stream();
       break;
     case mid::kPeriodAck:
-      if (p.size() == 2)
+      if (p.size() == 2) {
         period_ = load_u16(p.data());
-      else if (p.empty() && pending_period_)
+      } else if (p.empty() && pending_period_) {
         period_ = *pending_period_;
+      }
       pending_period_.reset();
       if (period_ == 0) period_ = 1152;  // never divide by a corrupt zero
       if (!streams_.empty()) update_stream();
       break;
     case mid::kOutputSkipFactorAck:
-      if (p.size() == 2)
+      if (p.size() == 2) {
         skip_ = load_u16(p.data());
-      else if (p.empty() && pending_skip_)
+      } else if (p.empty() && pending_skip_) {
         skip_ = *pending_skip_;
+      }
       pending_skip_.reset();
       if (!streams_.empty()) update_stream();
       break;

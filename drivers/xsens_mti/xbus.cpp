@@ -285,9 +285,8 @@ std::uint32_t baud_from_code(std::uint8_t code) {
       return 14400;
     case 0x09:
       return 9600;
-    case 0x0A:
-      return 921600;
-    case 0x80:
+    case 0x0A:  // MTi/x firmware ≥ 2.4.6
+    case 0x80:  // the legacy code
       return 921600;
     case 0x0B:
       return 4800;
