@@ -132,7 +132,7 @@ double XsensSession::rate_hz() const {
   return 0.0;
 }
 
-void XsensSession::message_once(bool& flag, const std::string& text) {
+void XsensSession::message_once(bool& flag, std::string_view text) {
   if (flag) return;
   flag = true;
   sink_.on_device_message(text);
@@ -202,7 +202,7 @@ void XsensSession::update_stream() {
   if (options_.accel_calibration) info.accel_cal = *options_.accel_calibration;
   info.mag_unit = info.has_mag ? core::MagUnit::kArbitrary : core::MagUnit::kNone;
   if (!streams_.empty() && same_stream(streams_[0], info)) return;
-  streams_.assign(1, std::move(info));
+  streams_.assign(1, info);
   sink_.on_stream(0, streams_[0]);
 }
 
@@ -341,10 +341,11 @@ void XsensSession::handle_in(const Frame& frame, std::int64_t host_ns) {
       reanchor(host_ns);
       break;
     case mid::kOutputModeAck:
-      if (p.size() == 2)
+      if (p.size() == 2) {
         mode_ = load_u16(p.data());
-      else if (p.empty() && pending_mode_)
+      } else if (p.empty() && pending_mode_) {
         mode_ = *pending_mode_;
+      }
       pending_mode_.reset();
       // OutputMode exists on the legacy MTi (deprecated on Mk4, xbus.md §2)
       if (kind_ == OutputKind::kUnknown) set_kind(OutputKind::kLegacy);
@@ -352,29 +353,32 @@ void XsensSession::handle_in(const Frame& frame, std::int64_t host_ns) {
       if (!streams_.empty()) update_stream();
       break;
     case mid::kOutputSettingsAck:
-      if (p.size() == 4)
+      if (p.size() == 4) {
         settings_ = load_u32(p.data());
-      else if (p.empty() && pending_settings_)
+      } else if (p.empty() && pending_settings_) {
         settings_ = *pending_settings_;
+      }
       pending_settings_.reset();
       if (kind_ == OutputKind::kUnknown) set_kind(OutputKind::kLegacy);
       update_legacy_layout();
       if (!streams_.empty()) update_stream();
       break;
     case mid::kPeriodAck:
-      if (p.size() == 2)
+      if (p.size() == 2) {
         period_ = load_u16(p.data());
-      else if (p.empty() && pending_period_)
+      } else if (p.empty() && pending_period_) {
         period_ = *pending_period_;
+      }
       pending_period_.reset();
       if (period_ == 0) period_ = 1152;  // never divide by a corrupt zero
       if (!streams_.empty()) update_stream();
       break;
     case mid::kOutputSkipFactorAck:
-      if (p.size() == 2)
+      if (p.size() == 2) {
         skip_ = load_u16(p.data());
-      else if (p.empty() && pending_skip_)
+      } else if (p.empty() && pending_skip_) {
         skip_ = *pending_skip_;
+      }
       pending_skip_.reset();
       if (!streams_.empty()) update_stream();
       break;
@@ -519,6 +523,13 @@ bool XsensSession::advance_timing(bool has_ticks, std::uint32_t fine, bool has_c
   }
   t.inconsistent_streak = 0;
 
+  // Without timestamps, time is counted in sample periods; a rate change mid-run starts a new
+  // segment so time stays continuous (and exact within a segment).
+  if (period != t.segment_period) {
+    t.segment_start += double(t.index) * t.segment_period;
+    t.index = 0;
+    t.segment_period = period;
+  }
   t.index += steps;
   if (t.have_ticks) {
     t.ticks += dt > 0 ? static_cast<std::uint64_t>(dt) : steps * tps;
@@ -535,7 +546,8 @@ bool XsensSession::advance_timing(bool has_ticks, std::uint32_t fine, bool has_c
   out.counter = t.counter;
   out.lost_before =
       static_cast<std::uint32_t>(std::min<std::uint64_t>(steps - 1, std::numeric_limits<std::uint32_t>::max()));
-  out.t = t.t_offset + (t.have_ticks ? double(t.ticks) / kTicksPerSecond : double(t.index) * period);
+  out.t = t.t_offset +
+          (t.have_ticks ? double(t.ticks) / kTicksPerSecond : t.segment_start + double(t.index) * t.segment_period);
   t.last_t = out.t;
   t.last_host_ns = host_ns;
   return true;
@@ -688,9 +700,11 @@ void XsensSession::handle_mtdata(const Frame& frame, std::int64_t host_ns) {
     return;
   }
   if (!(d.fields & (kLegacyAcc | kLegacyRaw))) {
-    char text[120];
-    std::snprintf(text, sizeof text, "legacy output mode 0x%04X carries no acceleration: no samples", layout_->mode);
-    message_once(told_no_acc_, text);
+    if (!told_no_acc_) {
+      char text[120];
+      std::snprintf(text, sizeof text, "legacy output mode 0x%04X carries no acceleration: no samples", layout_->mode);
+      message_once(told_no_acc_, text);
+    }
     return;
   }
   core::RawSample s;
