@@ -22,7 +22,9 @@ struct WatchOptions {
 
 std::atomic<bool> g_interrupted{false};
 
-void on_interrupt(int) { g_interrupted = true; }
+void on_interrupt(int) {
+  g_interrupted = true;
+}
 
 int run_watch(const WatchOptions& o) {
   auto connection = Connection::open(resolve_socket(o.socket));

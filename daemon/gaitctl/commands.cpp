@@ -23,7 +23,9 @@ const std::array<const Command*, 6> kCommands = {
 };
 }  // namespace
 
-std::span<const Command* const> commands() { return kCommands; }
+std::span<const Command* const> commands() {
+  return kCommands;
+}
 
 int gaitctl_main(int argc, const char* const* argv) {
   // A reader that goes away (`gaitctl watch | head`) ends the output, not the process by signal.

@@ -1,13 +1,12 @@
 #include "daemon/gaitctl/connection.hpp"
 
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
-
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
 
 #include "daemon/gaitctl/command.hpp"
 #include "proto/protocol_version.hpp"
@@ -42,7 +41,9 @@ Expected<Connection> Connection::open(const std::string& path) {
   return c;
 }
 
-Connection::Connection(Connection&& other) noexcept { *this = std::move(other); }
+Connection::Connection(Connection&& other) noexcept {
+  *this = std::move(other);
+}
 
 Connection& Connection::operator=(Connection&& other) noexcept {
   if (this != &other) {
@@ -66,14 +67,16 @@ Expected<void> Connection::send_line(const std::string& line) {
   while (sent < line.size()) {
     const ssize_t n = ::send(fd_, line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return make_error(errno == EPIPE ? Errc::kClosed : Errc::kIo, std::string("send: ") + std::strerror(errno));
+    if (n < 0)
+      return make_error(errno == EPIPE ? Errc::kClosed : Errc::kIo, std::string("send: ") + std::strerror(errno));
     sent += static_cast<std::size_t>(n);
   }
   return {};
 }
 
 Expected<ServerObject> Connection::read_socket(std::optional<std::chrono::milliseconds> timeout) {
-  const auto deadline = timeout ? std::chrono::steady_clock::now() + *timeout : std::chrono::steady_clock::time_point::max();
+  const auto deadline =
+      timeout ? std::chrono::steady_clock::now() + *timeout : std::chrono::steady_clock::time_point::max();
   while (true) {
     const std::size_t newline = buffer_.find('\n');
     if (newline != std::string::npos) {
@@ -88,10 +91,12 @@ Expected<ServerObject> Connection::read_socket(std::optional<std::chrono::millis
       return o;
     }
     if (buffer_.size() >= proto::kMaxLineBytes)
-      return make_error(Errc::kProtocol, "gaitd sent a line longer than " + std::to_string(proto::kMaxLineBytes) + " bytes");
+      return make_error(Errc::kProtocol,
+                        "gaitd sent a line longer than " + std::to_string(proto::kMaxLineBytes) + " bytes");
     int wait_ms = -1;
     if (timeout) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
       if (left.count() <= 0) return make_error(Errc::kTimeout, "no answer from gaitd at " + path_);
       wait_ms = static_cast<int>(left.count());
     }
@@ -128,7 +133,8 @@ Expected<ServerObject> Connection::request(const std::string& cmd, Json fields, 
     return sent.error();
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (true) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     auto o = read_socket(std::max(left, std::chrono::milliseconds(0)));
     if (!o) {
       if (o.error().code == Errc::kTimeout)

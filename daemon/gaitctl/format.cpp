@@ -2,9 +2,9 @@
 
 #include <array>
 #include <cctype>
-#include <optional>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <string_view>
 
 namespace gaitd::gaitctl {
@@ -188,10 +188,10 @@ std::string stats_table(const Json& s) {
     for (const Json& dev : *d) {
       // Bad frames: checksum failures plus impossible lengths (both are counted separately on the wire).
       const double bad = dev.value("bad_frames", 0.0) + dev.value("bad_length", 0.0);
-      out += "\n" + pad(str(dev, "device", "?"), 22) + rpad(count(dev, "bytes_in"), 12) + rpad(count(dev, "frames"), 10) +
-             rpad(fmt("%.0f", bad), 8) + rpad(count(dev, "resyncs"), 8) + rpad(count(dev, "samples"), 10) +
-             rpad(count(dev, "lost_samples"), 8) + rpad(count(dev, "dropped_samples"), 9) +
-             rpad(count(dev, "reconnects"), 8);
+      out += "\n" + pad(str(dev, "device", "?"), 22) + rpad(count(dev, "bytes_in"), 12) +
+             rpad(count(dev, "frames"), 10) + rpad(fmt("%.0f", bad), 8) + rpad(count(dev, "resyncs"), 8) +
+             rpad(count(dev, "samples"), 10) + rpad(count(dev, "lost_samples"), 8) +
+             rpad(count(dev, "dropped_samples"), 9) + rpad(count(dev, "reconnects"), 8);
     }
   }
   if (const auto c = s.find("clients"); c != s.end() && c->is_array() && !c->empty()) {
@@ -199,10 +199,11 @@ std::string stats_table(const Json& s) {
            rpad("SENT", 10) + rpad("DROP SMP", 10) + rpad("DROP OTH", 10) + rpad("QUEUED", 10);
     for (const Json& cl : *c) {
       const auto connected = num(cl, "connected");
-      out += "\n" + pad(count(cl, "client") + (cl.value("self", false) ? " (you)" : ""), 10) + rpad(count(cl, "pid"), 8) +
-             rpad(connected ? fmt("%.1f", *connected) : "-", 10) + rpad(count(cl, "requests"), 7) +
-             rpad(count(cl, "errors"), 6) + rpad(count(cl, "messages"), 10) + rpad(count(cl, "dropped_samples"), 10) +
-             rpad(count(cl, "dropped_other"), 10) + rpad(count(cl, "queued_bytes"), 10);
+      out += "\n" + pad(count(cl, "client") + (cl.value("self", false) ? " (you)" : ""), 10) +
+             rpad(count(cl, "pid"), 8) + rpad(connected ? fmt("%.1f", *connected) : "-", 10) +
+             rpad(count(cl, "requests"), 7) + rpad(count(cl, "errors"), 6) + rpad(count(cl, "messages"), 10) +
+             rpad(count(cl, "dropped_samples"), 10) + rpad(count(cl, "dropped_other"), 10) +
+             rpad(count(cl, "queued_bytes"), 10);
     }
   }
   if (const auto omitted = num(s, "omitted")) out += fmt("\n(%.0f entries not listed)", *omitted);

@@ -1,9 +1,8 @@
 #include "daemon/gaitctl/options.hpp"
 
-#include <unistd.h>
-
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <unistd.h>
 
 #include "daemon/gaitd/socket_path.hpp"
 
@@ -31,7 +30,8 @@ bool table_output(const std::string& format) {
 }
 
 void add_stream_option(CLI::App& sub, std::vector<std::string>& streams) {
-  sub.add_option("--stream", streams, "streams to act on, a glob such as 'shimmer3-*/accel_ln' (repeatable; default all)")
+  sub.add_option("--stream", streams,
+                 "streams to act on, a glob such as 'shimmer3-*/accel_ln' (repeatable; default all)")
       ->type_name("GLOB");
 }
 

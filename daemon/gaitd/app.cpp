@@ -13,7 +13,9 @@
 namespace gaitd::daemon {
 namespace {
 
-std::shared_ptr<spdlog::logger> log() { return component_logger("daemon"); }
+std::shared_ptr<spdlog::logger> log() {
+  return component_logger("daemon");
+}
 
 // How often STATUS= is refreshed; systemctl status shows it.
 constexpr std::chrono::seconds kStatusPeriod{2};
@@ -160,7 +162,8 @@ int gaitd_main(int argc, const char* const* argv) {
     }
   }
 
-  init_logging(config.log, options.log_level, use_journal(config.log.sink, options.foreground, LogEnvironment::current()));
+  init_logging(config.log, options.log_level,
+               use_journal(config.log.sink, options.foreground, LogEnvironment::current()));
   try {
     auto backend = make_backend(config, options);
     if (!backend) {

@@ -37,12 +37,15 @@ struct SegmentProfileData {
 // One object for the clients, encoded once by its producer (proto/messages/encode.hpp).
 struct Event {
   proto::ServerClass cls = proto::ServerClass::kDistance;
-  // The stream the object belongs to, matched against each client's watch globs. Empty: not tied
-  // to one stream (DEVICE, RECORD); every client watching the class receives it.
+  // The stream the object belongs to (CALIBRATION, SEGMENT, DISTANCE, SAMPLE), matched against each
+  // client's watch globs.
   std::string stream;
   std::string line;  // the complete line, '\n' included
   // SEGMENT closed only (may be null): clients watching with a profile get it re-encoded.
   std::shared_ptr<const SegmentProfileData> profile;
+  // MARK: sent to a client if any of these streams is selected (PROTOCOL.md "watch").
+  // With both `stream` and `streams` empty (DEVICE, RECORD) every client watching the class gets it.
+  std::vector<std::string> streams;
 };
 
 class EventSink {

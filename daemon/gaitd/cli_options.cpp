@@ -49,7 +49,8 @@ CommandLine parse_command_line(const std::vector<std::string>& args) {
                      "SCENARIO: static, paper, paper:expN, walk (default paper)")
           ->type_name("SCENARIO")
           ->expected(0, 1);
-  auto* replay_opt = app.add_option("--replay", replay, "replay a capture through the real decoders")->type_name("CAPTURE");
+  auto* replay_opt =
+      app.add_option("--replay", replay, "replay a capture through the real decoders")->type_name("CAPTURE");
   auto* speed_opt =
       app.add_option("--speed", speed, "replay speed: a factor (1 = as recorded) or max")->type_name("X|max");
   auto* socket_opt =
@@ -77,7 +78,8 @@ CommandLine parse_command_line(const std::vector<std::string>& args) {
   if (simulate_opt->count() > 0) {
     o.simulate = simulate.empty() ? std::string(kDefaultScenario) : simulate;
     if (!valid_scenario(*o.simulate))
-      return usage_error("--simulate: unknown scenario '" + *o.simulate + "' (static, paper, paper:exp1 … paper:exp8, walk)");
+      return usage_error("--simulate: unknown scenario '" + *o.simulate +
+                         "' (static, paper, paper:exp1 … paper:exp8, walk)");
   }
   if (replay_opt->count() > 0) {
     if (replay.empty()) return usage_error("--replay: needs a capture file");

@@ -15,22 +15,22 @@ namespace gaitd::daemon {
 inline constexpr const char* kDefaultScenario = "paper";
 
 struct RunOptions {
-  std::optional<std::filesystem::path> config;   // --config
-  std::optional<std::string> simulate;           // --simulate[=SCENARIO]; kDefaultScenario without a value
-  std::optional<std::filesystem::path> replay;   // --replay CAPTURE
-  std::optional<double> speed;                   // --speed X; nullopt with --replay = real time (1.0)
-  bool speed_max = false;                        // --speed max: as fast as the CPU allows
-  std::string socket;                            // --socket ("" = resolution in socket_path.hpp)
-  std::optional<std::filesystem::path> record;   // --record DIR
-  std::optional<LogLevel> log_level;             // --log-level
-  bool foreground = false;                       // --foreground: log to stderr even under systemd
+  std::optional<std::filesystem::path> config;  // --config
+  std::optional<std::string> simulate;          // --simulate[=SCENARIO]; kDefaultScenario without a value
+  std::optional<std::filesystem::path> replay;  // --replay CAPTURE
+  std::optional<double> speed;                  // --speed X; nullopt with --replay = real time (1.0)
+  bool speed_max = false;                       // --speed max: as fast as the CPU allows
+  std::string socket;                           // --socket ("" = resolution in socket_path.hpp)
+  std::optional<std::filesystem::path> record;  // --record DIR
+  std::optional<LogLevel> log_level;            // --log-level
+  bool foreground = false;                      // --foreground: log to stderr even under systemd
 };
 
 // What main does when the command line does not describe a run: print and exit.
 struct CommandLineExit {
-  int code = 0;          // 0 for --help/--version, 2 for usage errors
-  std::string out;       // for stdout
-  std::string err;       // for stderr (names the flag)
+  int code = 0;     // 0 for --help/--version, 2 for usage errors
+  std::string out;  // for stdout
+  std::string err;  // for stderr (names the flag)
 };
 
 using CommandLine = std::variant<RunOptions, CommandLineExit>;

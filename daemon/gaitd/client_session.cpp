@@ -1,8 +1,7 @@
 #include "daemon/gaitd/client_session.hpp"
 
-#include <sys/socket.h>
-
 #include <chrono>
+#include <sys/socket.h>
 
 #include "daemon/gaitd/logging.hpp"
 #include "daemon/gaitd/server.hpp"
@@ -26,19 +25,28 @@ std::chrono::steady_clock::duration seconds(double s) {
 constexpr std::size_t kMaxBatchMessages = 64;
 constexpr std::size_t kMaxBatchBytes = 256 * 1024;
 
-bool is_error_line(std::string_view line) { return line.rfind(R"({"class":"ERROR")", 0) == 0; }
+bool is_error_line(std::string_view line) {
+  return line.rfind(R"({"class":"ERROR")", 0) == 0;
+}
 
 }  // namespace
 
 std::string_view close_reason_name(CloseReason reason) {
   switch (reason) {
-    case CloseReason::kPeerClosed: return "closed by the client";
-    case CloseReason::kIoError: return "I/O error";
-    case CloseReason::kTooLong: return "request line too long";
-    case CloseReason::kTimeout: return "request line not finished in time";
-    case CloseReason::kQueueFull: return "send queue full";
-    case CloseReason::kStuck: return "client stopped reading";
-    case CloseReason::kServerStop: return "server stopping";
+    case CloseReason::kPeerClosed:
+      return "closed by the client";
+    case CloseReason::kIoError:
+      return "I/O error";
+    case CloseReason::kTooLong:
+      return "request line too long";
+    case CloseReason::kTimeout:
+      return "request line not finished in time";
+    case CloseReason::kQueueFull:
+      return "send queue full";
+    case CloseReason::kStuck:
+      return "client stopped reading";
+    case CloseReason::kServerStop:
+      return "server stopping";
   }
   return "?";
 }
@@ -79,7 +87,11 @@ void ClientSession::set_watch(const proto::WatchRequest& watch) {
 bool ClientSession::wants(const Event& event) const {
   if (state_ != State::kOpen || !watching()) return false;
   if (!watch_.classes.contains(event.cls)) return false;
-  return event.stream.empty() || watch_.streams.matches(event.stream);
+  if (!event.stream.empty()) return watch_.streams.matches(event.stream);
+  if (event.streams.empty()) return true;
+  for (const std::string& stream : event.streams)
+    if (watch_.streams.matches(stream)) return true;
+  return false;
 }
 
 void ClientSession::deliver(const Event& event, const std::shared_ptr<const std::string>& line,
@@ -116,8 +128,8 @@ void ClientSession::enqueue(std::shared_ptr<const std::string> line, proto::Serv
     make_room(size);
     if (queued_bytes_ + size > limit) {
       if (priority == Priority::kMust) {
-        close(CloseReason::kQueueFull, std::string("its send queue cannot take a ") +
-                                           std::string(proto::class_name(cls)) + " object");
+        close(CloseReason::kQueueFull,
+              std::string("its send queue cannot take a ") + std::string(proto::class_name(cls)) + " object");
         return;
       }
       count_drop(cls, 1);
@@ -254,10 +266,9 @@ void ClientSession::start_read() {
     return;
   }
   reading_ = true;
-  socket_.async_read_some(asio::buffer(read_buffer_),
-                          [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
-                            self->on_read(ec, n);
-                          });
+  socket_.async_read_some(
+      asio::buffer(read_buffer_),
+      [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) { self->on_read(ec, n); });
 }
 
 void ClientSession::on_read(const boost::system::error_code& ec, std::size_t bytes) {
@@ -281,9 +292,9 @@ void ClientSession::on_read(const boost::system::error_code& ec, std::size_t byt
     if (partial_.size() + piece + 1 > proto::kMaxLineBytes) {
       ++requests_;
       ++errors_;
-      finish(proto::encode_error(proto::ErrorCode::kTooLong,
-                                 "request line longer than " + std::to_string(proto::kMaxLineBytes) +
-                                     " bytes; closing the connection"),
+      finish(proto::encode_error(
+                 proto::ErrorCode::kTooLong,
+                 "request line longer than " + std::to_string(proto::kMaxLineBytes) + " bytes; closing the connection"),
              config_.shutdown_flush_s > 0 ? config_.shutdown_flush_s : 1.0, CloseReason::kTooLong);
       return;
     }
@@ -322,9 +333,9 @@ void ClientSession::arm_request_timer() {
     if (ec || generation != self->request_timer_generation_ || self->state_ != State::kOpen) return;
     self->request_timer_armed_ = false;
     ++self->errors_;
-    self->finish(proto::encode_error(proto::ErrorCode::kFailed,
-                                     "request line not finished within " +
-                                         std::to_string(self->config_.request_timeout_s) + " s; closing the connection"),
+    self->finish(proto::encode_error(proto::ErrorCode::kFailed, "request line not finished within " +
+                                                                    std::to_string(self->config_.request_timeout_s) +
+                                                                    " s; closing the connection"),
                  1.0, CloseReason::kTimeout);
   });
 }

@@ -33,12 +33,12 @@ class Server;
 
 // Why a session ended (counted in ServerTotals, logged).
 enum class CloseReason : std::uint8_t {
-  kPeerClosed,   // EOF or reset from the client
+  kPeerClosed,  // EOF or reset from the client
   kIoError,
-  kTooLong,      // request line over the limit
-  kTimeout,      // a started request line was not finished in time
-  kQueueFull,    // a DISTANCE or reply did not fit the send queue
-  kStuck,        // the send queue stayed congested beyond stuck_timeout_s
+  kTooLong,    // request line over the limit
+  kTimeout,    // a started request line was not finished in time
+  kQueueFull,  // a DISTANCE or reply did not fit the send queue
+  kStuck,      // the send queue stayed congested beyond stuck_timeout_s
   kServerStop,
 };
 std::string_view close_reason_name(CloseReason reason);
@@ -131,7 +131,7 @@ class ClientSession : public std::enable_shared_from_this<ClientSession> {
 
   // Watch.
   proto::WatchRequest watch_;
-  bool watching_ = false;  // a watch request has been made
+  bool watching_ = false;                                         // a watch request has been made
   std::unordered_map<std::string, std::uint32_t> sample_counts_;  // for sample_decimation, per stream
 
   // Counters (STATS, OVERFLOW).

@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cctype>
-#include <cstdio>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
@@ -18,7 +18,7 @@
 namespace gaitd::daemon {
 namespace {
 
-constexpr std::array<std::string_view, 7> kLogLevelNames = {"trace", "debug", "info", "warn",
+constexpr std::array<std::string_view, 7> kLogLevelNames = {"trace", "debug",    "info", "warn",
                                                             "error", "critical", "off"};
 
 // A numeric interval for messages and checks: "(0, 120]".
@@ -48,16 +48,26 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::string type_name(const toml::node& node) {
   switch (node.type()) {
-    case toml::node_type::table: return "a table";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a float";
-    case toml::node_type::boolean: return "a boolean";
-    case toml::node_type::date: return "a date";
-    case toml::node_type::time: return "a time";
-    case toml::node_type::date_time: return "a date-time";
-    default: return "nothing";
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a float";
+    case toml::node_type::boolean:
+      return "a boolean";
+    case toml::node_type::date:
+      return "a date";
+    case toml::node_type::time:
+      return "a time";
+    case toml::node_type::date_time:
+      return "a date-time";
+    default:
+      return "nothing";
   }
 }
 
@@ -76,7 +86,9 @@ class TableReader {
   TableReader(const toml::table& table, std::string prefix, const std::string& file)
       : table_(table), prefix_(std::move(prefix)), file_(file) {}
 
-  std::string full(std::string_view key) const { return prefix_.empty() ? std::string(key) : prefix_ + "." + std::string(key); }
+  std::string full(std::string_view key) const {
+    return prefix_.empty() ? std::string(key) : prefix_ + "." + std::string(key);
+  }
 
   [[noreturn]] void fail(const toml::node* at, std::string_view key, const std::string& what) const {
     throw ConfigError(where(at) + full(key) + ": " + what);
@@ -115,8 +127,8 @@ class TableReader {
     if (i == nullptr) fail(n, key, "must be an integer (got " + type_name(*n) + ")");
     const std::int64_t v = i->get();
     if (v < lo || v > hi)
-      fail(n, key, "must be between " + std::to_string(lo) + " and " + std::to_string(hi) + " (got " +
-                       std::to_string(v) + ")");
+      fail(n, key,
+           "must be between " + std::to_string(lo) + " and " + std::to_string(hi) + " (got " + std::to_string(v) + ")");
     return v;
   }
 
@@ -206,8 +218,8 @@ class TableReader {
         s << ": unknown key '" << full(name) << "'";
         if (!known_.empty()) {
           std::vector<std::string_view> names(known_.begin(), known_.end());
-          s << " (known in " << (prefix_.empty() ? std::string("the top level") : "[" + prefix_ + "]")
-            << ": " << join(names) << ")";
+          s << " (known in " << (prefix_.empty() ? std::string("the top level") : "[" + prefix_ + "]") << ": "
+            << join(names) << ")";
         }
         throw ConfigError(s.str());
       }
@@ -244,7 +256,8 @@ void read_server(TableReader r, ServerConfig& s) {
       const std::string text = n->as_string()->get();
       const bool octal = !text.empty() && text.size() <= 4 &&
                          std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '7'; });
-      if (!octal) r.fail(n, "socket_mode", "must be octal permission bits like 0o660 or \"0660\" (got \"" + text + "\")");
+      if (!octal)
+        r.fail(n, "socket_mode", "must be octal permission bits like 0o660 or \"0660\" (got \"" + text + "\")");
       mode = std::stoll(text, nullptr, 8);
     } else {
       r.fail(n, "socket_mode", "must be octal permission bits like 0o660 (got " + type_name(*n) + ")");
@@ -336,8 +349,7 @@ void read_segmentation(TableReader r, core::SegmentationConfig& s) {
   r.number("min_speed", s.min_speed, Range{0.0, 10.0});
   r.number("rest_sigma", s.rest_sigma, Range{0.0, 1000.0, true});
   if (s.window_s > s.max_segment_s)
-    r.fail(r.take("window_s"), "window_s",
-           "must not exceed max_segment_s (" + format_double(s.max_segment_s) + " s)");
+    r.fail(r.take("window_s"), "window_s", "must not exceed max_segment_s (" + format_double(s.max_segment_s) + " s)");
   if (2.0 * s.margin_s >= s.max_segment_s)
     r.fail(r.take("margin_s"), "margin_s",
            "twice the margin must be shorter than max_segment_s (" + format_double(s.max_segment_s) + " s)");
@@ -385,7 +397,8 @@ void read_pipeline(TableReader r, core::PipelineConfig& p) {
     } else if (const auto* arr = n->as_array()) {
       for (const toml::node& item : *arr) {
         if (item.as_string() == nullptr)
-          r.fail(&item, "methods", "must be \"all\" or an array of method names (an element is " + type_name(item) + ")");
+          r.fail(&item, "methods",
+                 "must be \"all\" or an array of method names (an element is " + type_name(item) + ")");
         add(&item, item.as_string()->get());
       }
     } else {
@@ -406,11 +419,13 @@ void read_pipeline(TableReader r, core::PipelineConfig& p) {
     r.fail(primary_node != nullptr ? primary_node : r.take("methods"), "primary",
            "method \"" + std::string(core::method_name(p.primary)) + "\" is not in pipeline.methods");
   using core::Axis;
-  r.choice("axis", p.axis, std::array<std::pair<std::string_view, Axis>, 3>{{{"x", Axis::kX}, {"y", Axis::kY}, {"z", Axis::kZ}}});
+  r.choice("axis", p.axis,
+           std::array<std::pair<std::string_view, Axis>, 3>{{{"x", Axis::kX}, {"y", Axis::kY}, {"z", Axis::kZ}}});
   r.number("calib_window_s", p.calib_window_s, Range{0.05, 60.0});
   r.optional_number("ddi_window_s", p.ddi_window_s, Range{0.0, 60.0, true});
   r.number("saturation_fraction", p.saturation_fraction, Range{0.0, 0.5, false, true});
-  if (const toml::table* t = r.subtable("segmentation")) read_segmentation(TableReader(*t, r.full("segmentation"), r.file()), p.segmentation);
+  if (const toml::table* t = r.subtable("segmentation"))
+    read_segmentation(TableReader(*t, r.full("segmentation"), r.file()), p.segmentation);
   if (const toml::table* t = r.subtable("ofi")) read_ofi(TableReader(*t, r.full("ofi"), r.file()), p.ofi);
   if (p.ddi_window_s && 2.0 * *p.ddi_window_s >= p.segmentation.max_segment_s)
     r.fail(r.take("ddi_window_s"), "ddi_window_s",
@@ -420,7 +435,8 @@ void read_pipeline(TableReader r, core::PipelineConfig& p) {
 }
 
 bool is_hex4(std::string_view s) {
-  return s.size() == 4 && std::all_of(s.begin(), s.end(), [](char c) { return std::isxdigit(static_cast<unsigned char>(c)); });
+  return s.size() == 4 &&
+         std::all_of(s.begin(), s.end(), [](char c) { return std::isxdigit(static_cast<unsigned char>(c)); });
 }
 
 // Returns what is wrong with a port value, or "" if it is well formed (DESIGN.md §7).
@@ -444,7 +460,8 @@ std::string port_problem(const std::string& port) {
     return "";
   }
   if (port.rfind("emulate:", 0) == 0) {
-    if (port.size() == 8 || port[8] == ',') return "emulate: needs a scenario, e.g. emulate:paper (got \"" + port + "\")";
+    if (port.size() == 8 || port[8] == ',')
+      return "emulate: needs a scenario, e.g. emulate:paper (got \"" + port + "\")";
     return "";
   }
   return "must be a device path (/dev/…), auto, usb:VID:PID[:SERIAL] or emulate:SCENARIO (got \"" + port + "\")";
@@ -484,7 +501,8 @@ drivers::DeviceConfig read_device(TableReader r) {
   if (const toml::node* n = r.take("wr_range_g")) {
     if (!shimmer) r.fail(n, "wr_range_g", "applies to driver \"shimmer3\" only");
     const double g = r.number_value(n, "wr_range_g", Range{2.0, 16.0});
-    if (g != 2.0 && g != 4.0 && g != 8.0 && g != 16.0) r.fail(n, "wr_range_g", "must be 2, 4, 8 or 16 (got " + format_double(g) + ")");
+    if (g != 2.0 && g != 4.0 && g != 8.0 && g != 16.0)
+      r.fail(n, "wr_range_g", "must be 2, 4, 8 or 16 (got " + format_double(g) + ")");
     d.wr_range_g = g;
   }
   if (const toml::node* n = r.take("baud")) {
@@ -492,13 +510,15 @@ drivers::DeviceConfig read_device(TableReader r) {
                                                             230400, 460800, 921600, 2000000, 4000000};
     const std::int64_t b = r.integer_value(n, "baud", 0, 4000000);
     if (std::find(kBauds.begin(), kBauds.end(), b) == kBauds.end())
-      r.fail(n, "baud", "must be 0 (detect) or a standard rate: 9600 … 921600, 2000000, 4000000 (got " + std::to_string(b) + ")");
+      r.fail(n, "baud",
+             "must be 0 (detect) or a standard rate: 9600 … 921600, 2000000, 4000000 (got " + std::to_string(b) + ")");
     d.baud = static_cast<std::uint32_t>(b);
   }
   if (const toml::node* n = r.take("output")) {
     if (shimmer) r.fail(n, "output", "applies to driver \"xsens-mti\" only");
     const std::string v = r.string_value(n, "output");
-    if (v != "auto" && v != "mtdata2" && v != "legacy") r.fail(n, "output", "must be one of auto, mtdata2, legacy (got \"" + v + "\")");
+    if (v != "auto" && v != "mtdata2" && v != "legacy")
+      r.fail(n, "output", "must be one of auto, mtdata2, legacy (got \"" + v + "\")");
     d.output = v;
   }
   r.finish();
@@ -521,7 +541,9 @@ std::optional<LogLevel> parse_log_level(std::string_view name) {
   return std::nullopt;
 }
 
-std::string_view log_level_name(LogLevel level) { return kLogLevelNames[static_cast<std::size_t>(level)]; }
+std::string_view log_level_name(LogLevel level) {
+  return kLogLevelNames[static_cast<std::size_t>(level)];
+}
 
 LogLevel LogConfig::level_of(std::string_view component) const {
   for (std::size_t i = 0; i < kLogComponents.size(); ++i)
@@ -544,7 +566,8 @@ DaemonConfig parse_config(std::string_view text, const std::string& source) {
   if (const toml::table* t = r.subtable("server")) read_server(TableReader(*t, "server", source), config.server);
   if (const toml::table* t = r.subtable("capture")) read_capture(TableReader(*t, "capture", source), config.capture);
   if (const toml::table* t = r.subtable("log")) read_log(TableReader(*t, "log", source), config.log);
-  if (const toml::table* t = r.subtable("pipeline")) read_pipeline(TableReader(*t, "pipeline", source), config.pipeline);
+  if (const toml::table* t = r.subtable("pipeline"))
+    read_pipeline(TableReader(*t, "pipeline", source), config.pipeline);
   if (const toml::node* n = r.take("device")) {
     const auto* arr = n->as_array();
     if (arr == nullptr || !arr->is_array_of_tables())
@@ -571,7 +594,8 @@ DaemonConfig parse_config(std::string_view text, const std::string& source) {
 
 DaemonConfig load_config_file(const std::filesystem::path& path) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw ConfigFileError(path.string() + ": is a directory, not a configuration file");
+  if (std::filesystem::is_directory(path, ec))
+    throw ConfigFileError(path.string() + ": is a directory, not a configuration file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigFileError(path.string() + ": cannot read configuration: " + std::strerror(errno));
   std::ostringstream text;

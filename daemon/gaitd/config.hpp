@@ -38,32 +38,32 @@ std::optional<LogLevel> parse_log_level(std::string_view name);
 std::string_view log_level_name(LogLevel level);
 
 // The per-component loggers (STYLE.md rule 9). Other areas fetch them with spdlog::get(name).
-inline constexpr std::array<std::string_view, 6> kLogComponents = {"daemon",   "server", "pipeline",
-                                                                   "capture",  "xsens",  "shimmer3"};
+inline constexpr std::array<std::string_view, 6> kLogComponents = {"daemon",  "server", "pipeline",
+                                                                   "capture", "xsens",  "shimmer3"};
 
 enum class LogSink : std::uint8_t { kAuto, kJournal, kStderr };
 
 struct ServerConfig {
-  std::string socket;                 // "" = default resolution (socket_path.hpp)
-  std::uint32_t socket_mode = 0660;   // permission bits of the Unix socket file
-  std::string socket_group;           // "" = the daemon's primary group
-  bool tcp = false;                   // loopback TCP listener, off by default (no authentication)
+  std::string socket;                     // "" = default resolution (socket_path.hpp)
+  std::uint32_t socket_mode = 0660;       // permission bits of the Unix socket file
+  std::string socket_group;               // "" = the daemon's primary group
+  bool tcp = false;                       // loopback TCP listener, off by default (no authentication)
   std::string tcp_address = "127.0.0.1";  // "127.0.0.1" or "::1": loopback only
   std::uint16_t tcp_port = 7040;
   std::uint32_t max_clients = 64;
   std::uint64_t client_queue_bytes = 4u << 20;  // per-client send queue bound
-  double stuck_timeout_s = 5.0;       // a client whose queue stays full this long is disconnected
-  double request_timeout_s = 10.0;    // a started request line must end within this time
-  double shutdown_flush_s = 1.0;      // on stop, how long queued messages may still drain
+  double stuck_timeout_s = 5.0;                 // a client whose queue stays full this long is disconnected
+  double request_timeout_s = 10.0;              // a started request line must end within this time
+  double shutdown_flush_s = 1.0;                // on stop, how long queued messages may still drain
 };
 
 struct CaptureConfig {
-  std::string directory;              // "" = $STATE_DIRECTORY/captures, else $XDG_STATE_HOME/gaitd/captures
-  bool always_on = false;             // record every session from start-up
+  std::string directory;   // "" = $STATE_DIRECTORY/captures, else $XDG_STATE_HOME/gaitd/captures
+  bool always_on = false;  // record every session from start-up
   std::string file_name = "{date}T{time}Z-{name}.gaitcap";  // placeholders: date time name host seq
-  std::uint64_t rotate_size_mib = 0;  // 0 = no size rotation
-  double rotate_interval_s = 0.0;     // 0 = no time rotation
-  double flush_interval_s = 1.0;      // fdatasync period; bounds what a power cut can lose
+  std::uint64_t rotate_size_mib = 0;                        // 0 = no size rotation
+  double rotate_interval_s = 0.0;                           // 0 = no time rotation
+  double flush_interval_s = 1.0;                            // fdatasync period; bounds what a power cut can lose
 };
 
 struct LogConfig {

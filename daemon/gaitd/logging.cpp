@@ -1,19 +1,20 @@
 #include "daemon/gaitd/logging.hpp"
 
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <cstdio>
 #include <cstdlib>
 #include <mutex>
 #include <spdlog/sinks/ansicolor_sink.h>
 #include <spdlog/sinks/systemd_sink.h>
 #include <spdlog/spdlog.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace gaitd::daemon {
 namespace {
 
-spdlog::level::level_enum to_spdlog(LogLevel level) { return static_cast<spdlog::level::level_enum>(level); }
+spdlog::level::level_enum to_spdlog(LogLevel level) {
+  return static_cast<spdlog::level::level_enum>(level);
+}
 
 std::mutex& init_mutex() {
   static std::mutex m;
@@ -41,9 +42,12 @@ LogEnvironment LogEnvironment::current() {
 bool use_journal(LogSink sink, bool foreground, const LogEnvironment& env) {
   if (foreground) return false;
   switch (sink) {
-    case LogSink::kStderr: return false;
-    case LogSink::kJournal: return env.journal_socket;
-    case LogSink::kAuto: return (env.stderr_is_journal || env.invocation_id) && env.journal_socket;
+    case LogSink::kStderr:
+      return false;
+    case LogSink::kJournal:
+      return env.journal_socket;
+    case LogSink::kAuto:
+      return (env.stderr_is_journal || env.invocation_id) && env.journal_socket;
   }
   return false;
 }

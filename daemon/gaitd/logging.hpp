@@ -4,10 +4,9 @@
 // priorities and `-t gaitd` finds every line), stderr otherwise.
 #include <memory>
 #include <optional>
+#include <spdlog/logger.h>
 #include <string>
 #include <string_view>
-
-#include <spdlog/logger.h>
 
 #include "daemon/gaitd/config.hpp"
 

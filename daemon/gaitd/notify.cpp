@@ -1,9 +1,8 @@
 #include "daemon/gaitd/notify.hpp"
 
-#include <systemd/sd-daemon.h>
-
 #include <cstdint>
 #include <cstdlib>
+#include <systemd/sd-daemon.h>
 
 #include "daemon/gaitd/logging.hpp"
 
@@ -36,8 +35,12 @@ void Notifier::status(std::string_view status) {
   send("STATUS=" + last_status_);
 }
 
-void Notifier::stopping() { send("STOPPING=1\nSTATUS=stopping"); }
+void Notifier::stopping() {
+  send("STOPPING=1\nSTATUS=stopping");
+}
 
-void Notifier::watchdog() { send("WATCHDOG=1"); }
+void Notifier::watchdog() {
+  send("WATCHDOG=1");
+}
 
 }  // namespace gaitd::daemon

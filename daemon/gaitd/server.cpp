@@ -1,7 +1,10 @@
 #include "daemon/gaitd/server.hpp"
 
 #include <arpa/inet.h>
+#include <cerrno>
+#include <cstring>
 #include <fcntl.h>
+#include <filesystem>
 #include <grp.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -9,12 +12,8 @@
 #include <sys/stat.h>
 #include <sys/un.h>
 #include <systemd/sd-daemon.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
-#include <filesystem>
 #include <type_traits>
+#include <unistd.h>
 
 #include "daemon/gaitd/logging.hpp"
 #include "proto/messages/encode.hpp"
@@ -34,15 +33,21 @@ struct Server::Listener {
 
 namespace {
 
-std::shared_ptr<spdlog::logger> log() { return component_logger("server"); }
+std::shared_ptr<spdlog::logger> log() {
+  return component_logger("server");
+}
 
-std::string errno_text(int e) { return std::strerror(e); }
+std::string errno_text(int e) {
+  return std::strerror(e);
+}
 
 std::chrono::steady_clock::duration seconds(double s) {
   return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
 }
 
-Error io_error(const std::string& message) { return make_error(Errc::kIo, message); }
+Error io_error(const std::string& message) {
+  return make_error(Errc::kIo, message);
+}
 
 bool is_loopback(const sockaddr_storage& ss) {
   if (ss.ss_family == AF_INET) {
@@ -351,13 +356,26 @@ void Server::on_accept(Listener& listener, ClientSession::Socket socket) {
 void Server::session_closed(ClientSession& session, CloseReason reason, std::string_view detail) {
   std::atomic<std::uint64_t>* counter = nullptr;
   switch (reason) {
-    case CloseReason::kPeerClosed: counter = &totals_.closed_by_peer; break;
-    case CloseReason::kIoError: counter = &totals_.closed_io_error; break;
-    case CloseReason::kTooLong: counter = &totals_.closed_too_long; break;
-    case CloseReason::kTimeout: counter = &totals_.closed_timeout; break;
-    case CloseReason::kQueueFull: counter = &totals_.closed_queue_full; break;
-    case CloseReason::kStuck: counter = &totals_.closed_stuck; break;
-    case CloseReason::kServerStop: break;
+    case CloseReason::kPeerClosed:
+      counter = &totals_.closed_by_peer;
+      break;
+    case CloseReason::kIoError:
+      counter = &totals_.closed_io_error;
+      break;
+    case CloseReason::kTooLong:
+      counter = &totals_.closed_too_long;
+      break;
+    case CloseReason::kTimeout:
+      counter = &totals_.closed_timeout;
+      break;
+    case CloseReason::kQueueFull:
+      counter = &totals_.closed_queue_full;
+      break;
+    case CloseReason::kStuck:
+      counter = &totals_.closed_stuck;
+      break;
+    case CloseReason::kServerStop:
+      break;
   }
   if (counter != nullptr) counter->fetch_add(1, std::memory_order_relaxed);
   const auto c = session.counters(false);
@@ -449,8 +467,8 @@ void Server::dispatch(Event& event) {
       if (!profile_line) {
         const SegmentProfileData& p = *event.profile;
         const proto::SegmentProfile profile{p.t0, p.dt, p.acc, p.velocity, p.position};
-        profile_line = std::make_shared<const std::string>(
-            proto::encode_segment(p.event, event.stream, &profile, points, p.time));
+        profile_line =
+            std::make_shared<const std::string>(proto::encode_segment(p.event, event.stream, &profile, points, p.time));
         profiles.emplace_back(points, profile_line);
       }
     }
@@ -461,37 +479,37 @@ void Server::dispatch(Event& event) {
 
 std::string Server::handle(ClientSession& session, const proto::Request& request) {
   const auto now = std::chrono::system_clock::now();
-  return std::visit(
-      Overloaded{
-          [&](const proto::WatchRequest& w) {
-            session.set_watch(w);
-            watch_changed();
-            proto::WatchState state;
-            state.enable = w.enable;
-            state.classes = w.classes;
-            state.streams = w.streams;
-            state.profile_points = w.profile_points;
-            state.sample_decimation = w.sample_decimation;
-            if (backend_ != nullptr)
-              for (std::string& name : backend_->stream_names())
-                if (w.streams.matches(name)) state.matched.push_back(std::move(name));
-            return proto::encode_watch(state, request.id);
-          },
-          [&](const proto::PingRequest&) { return proto::encode_pong(request.id, now); },
-          [&](const proto::StatsRequest&) {
-            proto::StatsState stats;
-            stats.uptime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
-            for (const auto& [id, s] : sessions_)
-              if (s->open()) stats.clients.push_back(s->counters(id == session.id()));
-            if (backend_ != nullptr) backend_->fill_stats(stats);
-            return proto::encode_stats(stats, request.id, now);
-          },
-          [&](const auto& other) -> std::string {
-            if (backend_ != nullptr) return backend_->handle(request);
-            return no_backend_reply(request, other, now);
-          },
-      },
-      request.body);
+  return std::visit(Overloaded{
+                        [&](const proto::WatchRequest& w) {
+                          session.set_watch(w);
+                          watch_changed();
+                          proto::WatchState state;
+                          state.enable = w.enable;
+                          state.classes = w.classes;
+                          state.streams = w.streams;
+                          state.profile_points = w.profile_points;
+                          state.sample_decimation = w.sample_decimation;
+                          if (backend_ != nullptr)
+                            for (std::string& name : backend_->stream_names())
+                              if (w.streams.matches(name)) state.matched.push_back(std::move(name));
+                          return proto::encode_watch(state, request.id);
+                        },
+                        [&](const proto::PingRequest&) { return proto::encode_pong(request.id, now); },
+                        [&](const proto::StatsRequest&) {
+                          proto::StatsState stats;
+                          stats.uptime_s =
+                              std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+                          for (const auto& [id, s] : sessions_)
+                            if (s->open()) stats.clients.push_back(s->counters(id == session.id()));
+                          if (backend_ != nullptr) backend_->fill_stats(stats);
+                          return proto::encode_stats(stats, request.id, now);
+                        },
+                        [&](const auto& other) -> std::string {
+                          if (backend_ != nullptr) return backend_->handle(request);
+                          return no_backend_reply(request, other, now);
+                        },
+                    },
+                    request.body);
 }
 
 std::string Server::no_backend_reply(const proto::Request& request, const proto::RequestBody& body,
@@ -499,8 +517,8 @@ std::string Server::no_backend_reply(const proto::Request& request, const proto:
   const std::string_view cmd = proto::command_name(body);
   if (std::holds_alternative<proto::DevicesRequest>(body))
     return proto::encode_devices(std::span<const proto::DeviceState>{}, request.id, now);
-  if (const auto* record = std::get_if<proto::RecordRequest>(&body); record != nullptr &&
-                                                                     record->action == proto::RecordAction::kStatus)
+  if (const auto* record = std::get_if<proto::RecordRequest>(&body);
+      record != nullptr && record->action == proto::RecordAction::kStatus)
     return proto::encode_record(proto::RecordState{}, request.id, now);
   if (std::holds_alternative<proto::RecordRequest>(body))
     return proto::encode_error(proto::ErrorCode::kFailed,
@@ -535,7 +553,8 @@ void Server::stop(std::function<void()> done) {
   close_listeners();
   const std::string farewell = proto::encode_error(proto::ErrorCode::kFailed, "gaitd is stopping");
   iterating_ = true;
-  for (const auto& [id, session] : sessions_) session->finish(farewell, config_.shutdown_flush_s, CloseReason::kServerStop);
+  for (const auto& [id, session] : sessions_)
+    session->finish(farewell, config_.shutdown_flush_s, CloseReason::kServerStop);
   end_iteration();
   if (sessions_.empty()) {
     finish_stop();

@@ -4,6 +4,7 @@
 // sessions, watch fan-out. It is also the EventSink through which the backend publishes: a bounded
 // lock-free queue hands events to the server thread.
 #include <atomic>
+#include <boost/lockfree/queue.hpp>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -11,8 +12,6 @@
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <boost/lockfree/queue.hpp>
 
 #include "core/expected.hpp"
 #include "daemon/gaitd/asio.hpp"
@@ -24,16 +23,16 @@ namespace gaitd::daemon {
 
 // Whole-server counters; readable from any thread.
 struct ServerTotals {
-  std::uint64_t connections = 0;     // accepted
-  std::uint64_t rejected = 0;        // refused because max_clients were connected
+  std::uint64_t connections = 0;  // accepted
+  std::uint64_t rejected = 0;     // refused because max_clients were connected
   std::uint64_t closed_by_peer = 0;
   std::uint64_t closed_io_error = 0;
   std::uint64_t closed_too_long = 0;
   std::uint64_t closed_timeout = 0;
   std::uint64_t closed_queue_full = 0;
   std::uint64_t closed_stuck = 0;
-  std::uint64_t events = 0;          // events handed to the server thread
-  std::uint64_t events_dropped = 0;  // publish() refused: hand-off full or server stopped
+  std::uint64_t events = 0;             // events handed to the server thread
+  std::uint64_t events_dropped = 0;     // publish() refused: hand-off full or server stopped
   std::uint64_t distances_dropped = 0;  // of which DISTANCE objects (logged as errors)
 };
 
@@ -123,9 +122,8 @@ class Server final : public EventSink {
   std::atomic<std::uint32_t> watched_classes_{0};
 
   struct AtomicTotals {
-    std::atomic<std::uint64_t> connections{0}, rejected{0}, closed_by_peer{0}, closed_io_error{0},
-        closed_too_long{0}, closed_timeout{0}, closed_queue_full{0}, closed_stuck{0}, events{0},
-        events_dropped{0}, distances_dropped{0};
+    std::atomic<std::uint64_t> connections{0}, rejected{0}, closed_by_peer{0}, closed_io_error{0}, closed_too_long{0},
+        closed_timeout{0}, closed_queue_full{0}, closed_stuck{0}, events{0}, events_dropped{0}, distances_dropped{0};
   } totals_;
 };
 

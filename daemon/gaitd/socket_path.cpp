@@ -1,9 +1,8 @@
 #include "daemon/gaitd/socket_path.hpp"
 
+#include <cstdlib>
 #include <sys/stat.h>
 #include <unistd.h>
-
-#include <cstdlib>
 
 namespace gaitd::daemon {
 namespace {
@@ -18,7 +17,9 @@ bool is_socket(const std::string& path) {
   return ::stat(path.c_str(), &st) == 0 && S_ISSOCK(st.st_mode);
 }
 
-std::string user_fallback(unsigned uid) { return "/tmp/gaitd-" + std::to_string(uid) + "/gaitd.sock"; }
+std::string user_fallback(unsigned uid) {
+  return "/tmp/gaitd-" + std::to_string(uid) + "/gaitd.sock";
+}
 
 }  // namespace
 

@@ -1,8 +1,8 @@
 // gaitd's command line (DESIGN.md §4): every flag, and usage errors that exit 2 naming the flag.
-#include "daemon/gaitd/cli_options.hpp"
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include "daemon/gaitd/cli_options.hpp"
 
 namespace gaitd::daemon {
 namespace {
@@ -92,8 +92,8 @@ TEST(CommandLine, UsageErrorsNameTheFlag) {
 TEST(CommandLine, HelpAndVersion) {
   const CommandLineExit help = exit_of({"--help"});
   EXPECT_EQ(help.code, 0);
-  for (const char* flag : {"--config", "--simulate", "--replay", "--speed", "--socket", "--record", "--log-level",
-                           "--foreground"})
+  for (const char* flag :
+       {"--config", "--simulate", "--replay", "--speed", "--socket", "--record", "--log-level", "--foreground"})
     EXPECT_THAT(help.out, HasSubstr(flag));
   const CommandLineExit version = exit_of({"--version"});
   EXPECT_EQ(version.code, 0);

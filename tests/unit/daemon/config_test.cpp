@@ -2,12 +2,11 @@
 // cross-key checks, each error naming the file, the line and the key.
 #include "daemon/gaitd/config.hpp"
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <string>
 
 namespace gaitd::daemon {
@@ -15,7 +14,9 @@ namespace {
 
 using ::testing::HasSubstr;
 
-DaemonConfig parse(const std::string& text) { return parse_config(text, "test.toml"); }
+DaemonConfig parse(const std::string& text) {
+  return parse_config(text, "test.toml");
+}
 
 // The message of the ConfigError the text raises ("" when it parses).
 std::string error_of(const std::string& text) {
@@ -140,7 +141,8 @@ flush_interval_s = 0.5
 }
 
 TEST(Config, CaptureRejectsBadValues) {
-  EXPECT_THAT(error_of("[capture]\ndirectory = \"captures\"\n"), HasSubstr("capture.directory: must be an absolute path"));
+  EXPECT_THAT(error_of("[capture]\ndirectory = \"captures\"\n"),
+              HasSubstr("capture.directory: must be an absolute path"));
   EXPECT_THAT(error_of("[capture]\nfile_name = \"{nmae}.gaitcap\"\n"), HasSubstr("unknown placeholder {nmae}"));
   EXPECT_THAT(error_of("[capture]\nfile_name = \"a/{name}\"\n"), HasSubstr("without '/'"));
   EXPECT_THAT(error_of("[capture]\nfile_name = \"{name\"\n"), HasSubstr("'{' without '}'"));
@@ -251,7 +253,8 @@ TEST(Config, PipelineMethodsForms) {
     EXPECT_EQ(parse("[pipeline]\nmethods = [\"" + name + "\"]\nprimary = \"" + name + "\"\n").pipeline.primary, m);
   }
   for (const char* axis : {"y", "z"}) EXPECT_EQ(error_of("[pipeline]\naxis = \"" + std::string(axis) + "\"\n"), "");
-  EXPECT_EQ(parse("[pipeline.segmentation]\nmode = \"marks\"\n").pipeline.segmentation.mode, core::SegmentationMode::kMarks);
+  EXPECT_EQ(parse("[pipeline.segmentation]\nmode = \"marks\"\n").pipeline.segmentation.mode,
+            core::SegmentationMode::kMarks);
 }
 
 TEST(Config, PipelineRejectsBadValues) {
@@ -277,7 +280,8 @@ TEST(Config, SegmentationRejectsBadValues) {
   EXPECT_THAT(error_of("[pipeline.segmentation]\nmode = \"gait\"\n"), HasSubstr("pipeline.segmentation.mode"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nmargin_s = -0.01\n"), HasSubstr("pipeline.segmentation.margin_s"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nmargin_s = 1\nmax_segment_s = 2\n"), HasSubstr("twice the margin"));
-  EXPECT_THAT(error_of("[pipeline.segmentation]\nmax_segment_s = 0\n"), HasSubstr("pipeline.segmentation.max_segment_s"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmax_segment_s = 0\n"),
+              HasSubstr("pipeline.segmentation.max_segment_s"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nmax_segment_s = 1000\n"), HasSubstr("[0.1, 120]"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nwindow_s = 0\n"), HasSubstr("pipeline.segmentation.window_s"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nwindow_s = 9\n"), HasSubstr("must not exceed max_segment_s"));
@@ -286,7 +290,8 @@ TEST(Config, SegmentationRejectsBadValues) {
   EXPECT_THAT(error_of("[pipeline.segmentation]\nend_velocity_fraction = 1\n"), HasSubstr("end_velocity_fraction"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nmin_speed = -1\n"), HasSubstr("min_speed"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nrest_sigma = 0\n"), HasSubstr("rest_sigma"));
-  EXPECT_THAT(error_of("[pipeline.segmentation]\nmargin = 0.1\n"), HasSubstr("unknown key 'pipeline.segmentation.margin'"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmargin = 0.1\n"),
+              HasSubstr("unknown key 'pipeline.segmentation.margin'"));
 }
 
 TEST(Config, OfiRejectsBadValues) {
@@ -298,7 +303,8 @@ TEST(Config, OfiRejectsBadValues) {
   EXPECT_THAT(error_of("[pipeline.ofi]\nclose = 0\n"), HasSubstr("pipeline.ofi.close"));
   EXPECT_THAT(error_of("[pipeline.ofi]\nbeta = 0\n"), HasSubstr("pipeline.ofi.beta"));
   EXPECT_THAT(error_of("[pipeline.ofi]\ncap_factor = -0.1\n"), HasSubstr("pipeline.ofi.cap_factor"));
-  EXPECT_THAT(error_of("[pipeline.ofi]\nfc = \"auto\"\n"), HasSubstr("pipeline.ofi.fc: must be a number (got a string)"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\nfc = \"auto\"\n"),
+              HasSubstr("pipeline.ofi.fc: must be a number (got a string)"));
 }
 
 TEST(Config, DeviceKeys) {
@@ -349,7 +355,8 @@ port = "emulate:paper:exp3,profile=ls"
 TEST(Config, DeviceRejectsBadValues) {
   const std::string head = "[[device]]\ndriver = \"shimmer3\"\n";
   EXPECT_THAT(error_of("[[device]]\nport = \"auto\"\n"), HasSubstr("device[0].driver: is required"));
-  EXPECT_THAT(error_of("[[device]]\ndriver = \"mti\"\n"), HasSubstr("test.toml:2:10: device[0].driver: must be one of xsens-mti, shimmer3"));
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"mti\"\n"),
+              HasSubstr("test.toml:2:10: device[0].driver: must be one of xsens-mti, shimmer3"));
   EXPECT_THAT(error_of(head + "port = \"COM3\"\n"), HasSubstr("device[0].port: must be a device path"));
   EXPECT_THAT(error_of(head + "port = \"\"\n"), HasSubstr("device[0].port: must not be empty"));
   EXPECT_THAT(error_of(head + "port = \"usb:403:d38b\"\n"), HasSubstr("usb:VID:PID[:SERIAL]"));
@@ -367,16 +374,20 @@ TEST(Config, DeviceRejectsBadValues) {
   EXPECT_THAT(error_of(head + "wr_range_g = 6\n"), HasSubstr("device[0].wr_range_g: must be 2, 4, 8 or 16"));
   EXPECT_THAT(error_of(head + "wr_range_g = 32\n"), HasSubstr("device[0].wr_range_g"));
   EXPECT_THAT(error_of(head + "baud = 12345\n"), HasSubstr("device[0].baud: must be 0 (detect) or a standard rate"));
-  EXPECT_THAT(error_of(head + "output = \"legacy\"\n"), HasSubstr("device[0].output: applies to driver \"xsens-mti\" only"));
-  EXPECT_THAT(error_of("[[device]]\ndriver = \"xsens-mti\"\nwr_range_g = 4\n"), HasSubstr("applies to driver \"shimmer3\" only"));
-  EXPECT_THAT(error_of("[[device]]\ndriver = \"xsens-mti\"\noutput = \"mtdata\"\n"), HasSubstr("must be one of auto, mtdata2, legacy"));
+  EXPECT_THAT(error_of(head + "output = \"legacy\"\n"),
+              HasSubstr("device[0].output: applies to driver \"xsens-mti\" only"));
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"xsens-mti\"\nwr_range_g = 4\n"),
+              HasSubstr("applies to driver \"shimmer3\" only"));
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"xsens-mti\"\noutput = \"mtdata\"\n"),
+              HasSubstr("must be one of auto, mtdata2, legacy"));
   EXPECT_THAT(error_of(head + "speed = 1\n"), HasSubstr("test.toml:3:1: unknown key 'device[0].speed'"));
   EXPECT_THAT(error_of("[device]\ndriver = \"shimmer3\"\n"), HasSubstr("device: must be written as [[device]] tables"));
 }
 
 TEST(Config, DevicesMustNotCollide) {
-  EXPECT_THAT(error_of("[[device]]\ndriver = \"shimmer3\"\nname = \"a\"\n[[device]]\ndriver = \"xsens-mti\"\nname = \"a\"\n"),
-              HasSubstr("test.toml:6:8: device[1].name: \"a\" is used by another device"));
+  EXPECT_THAT(
+      error_of("[[device]]\ndriver = \"shimmer3\"\nname = \"a\"\n[[device]]\ndriver = \"xsens-mti\"\nname = \"a\"\n"),
+      HasSubstr("test.toml:6:8: device[1].name: \"a\" is used by another device"));
   EXPECT_THAT(error_of("[[device]]\ndriver = \"shimmer3\"\nport = \"/dev/rfcomm0\"\n"
                        "[[device]]\ndriver = \"shimmer3\"\nport = \"/dev/rfcomm0\"\n"),
               HasSubstr("device[1].port: \"/dev/rfcomm0\" is used by another device"));

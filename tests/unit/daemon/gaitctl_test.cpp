@@ -28,9 +28,9 @@ TEST(GaitctlFormat, DistanceRow) {
   EXPECT_THAT(row, HasSubstr("17"));
   EXPECT_THAT(row, HasSubstr("1.70"));
   EXPECT_THAT(row, HasSubstr("5.12"));
-  EXPECT_THAT(row, HasSubstr("5.03*"));   // the primary method
+  EXPECT_THAT(row, HasSubstr("5.03*"));  // the primary method
   EXPECT_THAT(row, HasSubstr("-4.99"));
-  EXPECT_THAT(row, HasSubstr("0.12"));    // the primary's noise, cm
+  EXPECT_THAT(row, HasSubstr("0.12"));  // the primary's noise, cm
   EXPECT_THAT(row, testing::EndsWith("  ok"));
   // Columns line up with the header.
   const std::string header = gaitctl::distance_header();
@@ -52,15 +52,17 @@ TEST(GaitctlFormat, EventLines) {
   EXPECT_THAT(gaitctl::event_line(Json::parse(
                   R"({"class":"DEVICE","device":"mti-1","state":"lost","message":"device went silent for 2 s"})")),
               HasSubstr("# device mti-1: lost — device went silent for 2 s"));
-  EXPECT_THAT(gaitctl::event_line(Json::parse(R"({"class":"CALIBRATION","stream":"a/acc","kind":"orientation","ok":true,"gravity":9.81})")),
+  EXPECT_THAT(gaitctl::event_line(Json::parse(
+                  R"({"class":"CALIBRATION","stream":"a/acc","kind":"orientation","ok":true,"gravity":9.81})")),
               HasSubstr("# calibration a/acc orientation: ok"));
   EXPECT_THAT(gaitctl::event_line(Json::parse(R"({"class":"MARK","label":"go","streams":["a","b"]})")),
               HasSubstr("# mark 'go' on a, b"));
   EXPECT_EQ(gaitctl::event_line(Json::parse(R"({"class":"WATCH"})")), "");
   EXPECT_THAT(gaitctl::devices_table(Json::parse(R"({"class":"DEVICES","devices":[]})")), HasSubstr("no devices"));
-  EXPECT_THAT(gaitctl::stats_table(Json::parse(
-                  R"({"class":"STATS","uptime":2.5,"devices":[{"device":"d1","frames":10,"bad_frames":1,"bad_length":2}],"clients":[{"client":3,"self":true}]})")),
-              HasSubstr("3 (you)"));
+  EXPECT_THAT(
+      gaitctl::stats_table(Json::parse(
+          R"({"class":"STATS","uptime":2.5,"devices":[{"device":"d1","frames":10,"bad_frames":1,"bad_length":2}],"clients":[{"client":3,"self":true}]})")),
+      HasSubstr("3 (you)"));
 }
 
 class GaitctlTest : public ::testing::Test {
@@ -139,8 +141,8 @@ TEST_F(GaitctlTest, CalibrateWaitsForResults) {
       core::CalibrationResult r;
       r.ok = stream != "shimmer3-A1B2/accel_wr";
       r.gravity = 9.81;
-      backend_.sink()->publish(Event{proto::ServerClass::kCalibration, stream,
-                                     proto::encode_calibration(r, stream, std::nullopt), nullptr});
+      backend_.sink()->publish(
+          Event{proto::ServerClass::kCalibration, stream, proto::encode_calibration(r, stream, std::nullopt), nullptr});
     }
   });
   const int code = gaitctl({"calibrate", "--socket", socket_, "--format", "table", "--timeout", "20"}, out, err);
@@ -184,8 +186,8 @@ TEST_F(GaitctlTest, WatchPassesObjectsThroughAndStopsOnSigint) {
 }
 
 TEST_F(GaitctlTest, WatchTableAndDaemonStop) {
-  Process watch({GAITCTL_BINARY, "watch", "--socket", socket_, "--format", "table"}, {},
-                (dir_ / "watch.txt").string(), (dir_ / "watch.err").string());
+  Process watch({GAITCTL_BINARY, "watch", "--socket", socket_, "--format", "table"}, {}, (dir_ / "watch.txt").string(),
+                (dir_ / "watch.err").string());
   ASSERT_TRUE(eventually([&] { return server_->server().watched(proto::ServerClass::kDistance); }));
   ASSERT_TRUE(backend_.sink()->publish(ScriptedBackend::distance("mti-03700123/acc", 9)));
   ASSERT_TRUE(eventually([&] { return read_file(dir_ / "watch.txt").find("10.90*") != std::string::npos; }))

@@ -2,15 +2,13 @@
 // systemd-socket-activate, sd_notify (READY, STATUS, WATCHDOG, STOPPING) caught on a NOTIFY_SOCKET
 // datagram listener, options still applied to the activated socket, SIGTERM, exit codes.
 #include <fcntl.h>
+#include <fstream>
+#include <gmock/gmock.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sstream>
 #include <sys/stat.h>
 #include <sys/wait.h>
-
-#include <fstream>
-#include <sstream>
-
-#include <gmock/gmock.h>
 
 #include "process.hpp"
 #include "test_support.hpp"
@@ -23,7 +21,9 @@ using test::Process;
 using test::read_file;
 using ::testing::HasSubstr;
 
-std::string gaitd_binary() { return GAITD_BINARY; }
+std::string gaitd_binary() {
+  return GAITD_BINARY;
+}
 
 // True once something accepts connections on `path` (the file appears before listen()).
 bool can_connect(const std::string& path) {

@@ -1,19 +1,17 @@
 #pragma once
 // Child processes for the tests that run the real gaitd and gaitctl binaries.
-#include <fcntl.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <cstring>
+#include <fcntl.h>
 #include <filesystem>
 #include <fstream>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sstream>
 #include <string>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "test_support.hpp"
 
@@ -68,8 +66,8 @@ class Process {
   // The exit code, or -1 on timeout / abnormal end.
   int wait(std::chrono::seconds timeout = std::chrono::seconds(30)) {
     int status = 0;
-    const bool done = eventually(
-        [&] { return ::waitpid(pid_, &status, WNOHANG) == pid_; }, std::chrono::duration_cast<std::chrono::milliseconds>(timeout));
+    const bool done = eventually([&] { return ::waitpid(pid_, &status, WNOHANG) == pid_; },
+                                 std::chrono::duration_cast<std::chrono::milliseconds>(timeout));
     if (!done) return -1;
     exited_ = true;
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;

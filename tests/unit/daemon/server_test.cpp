@@ -1,11 +1,9 @@
 // The server over real Unix and TCP sockets, with a scripted Backend at the backend boundary:
 // VERSION, every request, malformed input, bounds, slow clients, many clients, fd hygiene, the
 // socket file's life cycle and the graceful stop.
-#include <sys/stat.h>
-
 #include <fstream>
-
 #include <gmock/gmock.h>
+#include <sys/stat.h>
 
 #include "proto/protocol_version.hpp"
 #include "test_support.hpp"
@@ -198,8 +196,8 @@ TEST_F(ServerTest, WatchFiltersClassesStreamsAndDecimation) {
   for (int i = 0; i < 100; ++i) ASSERT_TRUE(sink.publish(ScriptedBackend::sample("mti-03700123/acc", i * 0.01)));
   ASSERT_TRUE(sink.publish(ScriptedBackend::distance("shimmer3-A1B2/accel_ln", 1)));
   ASSERT_TRUE(sink.publish(ScriptedBackend::distance("mti-03700123/acc", 2)));
-  ASSERT_TRUE(sink.publish(Event{proto::ServerClass::kDevice, "",
-                                 proto::encode_device(proto::DeviceState{}, std::nullopt), nullptr}));
+  ASSERT_TRUE(sink.publish(
+      Event{proto::ServerClass::kDevice, "", proto::encode_device(proto::DeviceState{}, std::nullopt), nullptr}));
   // A marker so each client knows the burst is over.
   const auto marker = [](LineClient& c) { return c.request(R"({"cmd":"ping"})", "PONG"); };
 
@@ -238,6 +236,32 @@ TEST_F(ServerTest, WatchFiltersClassesStreamsAndDecimation) {
   auto after = all.read_json();
   ASSERT_TRUE(after);
   EXPECT_EQ((*after)["class"], "PONG");
+  backend.stop();
+}
+
+TEST_F(ServerTest, MarkGoesToClientsWatchingAnyOfItsStreams) {
+  ScriptedBackend backend(kStreams);
+  start(&backend);
+  ASSERT_TRUE(backend.start(server_->server()));
+  LineClient shimmer = connect();
+  LineClient mti = connect();
+  ASSERT_TRUE(shimmer.request(R"({"cmd":"watch","classes":["MARK","RECORD"],"streams":"shimmer3-*"})", "WATCH"));
+  ASSERT_TRUE(mti.request(R"({"cmd":"watch","classes":["MARK","RECORD"],"streams":"mti-*"})", "WATCH"));
+  proto::MarkInfo info;
+  info.label = "heel";
+  info.streams = {"shimmer3-A1B2/accel_ln", "shimmer3-A1B2/accel_wr"};
+  Event mark{proto::ServerClass::kMark, "", proto::encode_mark(info, "", std::nullopt), nullptr, info.streams};
+  ASSERT_TRUE(backend.sink()->publish(std::move(mark)));
+  // RECORD is not tied to streams: both get it.
+  ASSERT_TRUE(backend.sink()->publish(
+      Event{proto::ServerClass::kRecord, "", proto::encode_record(proto::RecordState{}, "", std::nullopt), nullptr, {}}));
+  auto m = shimmer.read_json();
+  ASSERT_TRUE(m);
+  EXPECT_EQ((*m)["class"], "MARK");
+  ASSERT_TRUE(shimmer.read_class("RECORD"));
+  auto r = mti.read_json();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["class"], "RECORD") << "the MARK of shimmer streams reached an mti-only watcher";
   backend.stop();
 }
 

@@ -1,14 +1,12 @@
 // Default socket resolution, shared by gaitd and gaitctl (DESIGN.md §5).
 #include "daemon/gaitd/socket_path.hpp"
 
+#include <cstring>
+#include <filesystem>
+#include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
-
-#include <cstring>
-#include <filesystem>
-
-#include <gtest/gtest.h>
 
 namespace gaitd::daemon {
 namespace {

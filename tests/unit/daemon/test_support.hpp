@@ -2,26 +2,24 @@
 // Test helpers for the daemon tests: a blocking line client over a real socket, a scripted
 // Backend at the backend boundary (a test double of the lead's device/pipeline backend, not of
 // anything in the server), and a server running on its own thread.
-#include <fcntl.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <sys/un.h>
-#include <unistd.h>
-
 #include <atomic>
 #include <chrono>
 #include <cstring>
+#include <fcntl.h>
 #include <filesystem>
+#include <gtest/gtest.h>
 #include <mutex>
+#include <netinet/in.h>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <poll.h>
 #include <random>
 #include <string>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <thread>
+#include <unistd.h>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "daemon/gaitd/backend.hpp"
 #include "daemon/gaitd/server.hpp"
@@ -123,7 +121,8 @@ class LineClient {
         buffer_.erase(0, nl + 1);
         return line;
       }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
       if (left.count() <= 0) return std::nullopt;
       pollfd p{fd_, POLLIN, 0};
       const int r = ::poll(&p, 1, static_cast<int>(left.count()));
@@ -148,7 +147,8 @@ class LineClient {
   std::optional<Json> read_class(std::string_view cls, std::chrono::milliseconds timeout = std::chrono::seconds(20)) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     while (true) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
       if (left.count() <= 0) return std::nullopt;
       auto j = read_json(left);
       if (!j) return std::nullopt;
@@ -218,7 +218,8 @@ class ScriptedBackend final : public Backend {
       info.label = mark->label;
       for (const auto& s : streams_)
         if (mark->streams.matches(s)) info.streams.push_back(s);
-      if (info.streams.empty()) return proto::encode_error(proto::ErrorCode::kNoStream, "no stream", request.id, "mark");
+      if (info.streams.empty())
+        return proto::encode_error(proto::ErrorCode::kNoStream, "no stream", request.id, "mark");
       return proto::encode_mark(info, request.id, std::nullopt);
     }
     if (const auto* cal = std::get_if<proto::CalibrateRequest>(&request.body)) {
@@ -290,7 +291,8 @@ class ScriptedBackend final : public Backend {
 class ServerThread {
  public:
   ServerThread(const ServerConfig& config, const std::string& socket_path, Backend* backend)
-      : guard_(asio::make_work_guard(io_)), server_(std::make_unique<Server>(io_, config, socket_path, true, backend)) {}
+      : guard_(asio::make_work_guard(io_)),
+        server_(std::make_unique<Server>(io_, config, socket_path, true, backend)) {}
   ~ServerThread() { stop(); }
 
   Expected<void> open() {
