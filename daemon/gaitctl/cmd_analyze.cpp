@@ -1,8 +1,6 @@
 // gaitctl analyze CAPTURE|RAWFILE [--driver D] [--config FILE] [--methods all|cms,msi,…]
 //                 [--format csv|jsonl] [--samples] [--output FILE] [--report FILE.html]
 // The daemon's own decoding and pipeline, offline: one row per segment and method.
-#include <unistd.h>
-
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
@@ -10,6 +8,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <unistd.h>
 
 #include "daemon/gaitctl/command.hpp"
 #include "daemon/gaitctl/offline_options.hpp"
@@ -89,9 +88,8 @@ int run_analyze(const AnalyzeCliOptions& o) {
     if (o.config.empty() && meta.is_object() && meta.contains("config") && meta["config"].is_object() &&
         meta["config"].contains("pipeline_toml") && meta["config"]["pipeline_toml"].is_string()) {
       try {
-        options.pipeline = daemon::parse_config(meta["config"]["pipeline_toml"].get<std::string>(),
-                                                o.input + " (metadata)")
-                               .pipeline;
+        options.pipeline =
+            daemon::parse_config(meta["config"]["pipeline_toml"].get<std::string>(), o.input + " (metadata)").pipeline;
         pipeline_source = "the capture's metadata";
       } catch (const std::exception& e) {
         return fail(kExitInput, e.what());

@@ -56,7 +56,10 @@ int run_info(const CaptureInfoOptions& o) {
   j["duration_s"] = any ? static_cast<double>(last - first) * 1e-9 : 0.0;
   auto& dj = j["devices"] = nlohmann::json::array();
   for (const auto& d : devices)
-    dj.push_back({{"index", d.index}, {"driver", d.driver}, {"port", d.port}, {"name", d.name},
+    dj.push_back({{"index", d.index},
+                  {"driver", d.driver},
+                  {"port", d.port},
+                  {"name", d.name},
                   {"bytes_in", bytes_in[d.index]}});
   j["record_types"] = counts;
   j["intact"] = static_cast<bool>(status);
@@ -73,7 +76,8 @@ int run_info(const CaptureInfoOptions& o) {
     for (const auto& d : devices)
       std::printf("device %-4u %s on %s%s%s, %llu bytes received\n", d.index, d.driver.c_str(), d.port.c_str(),
                   d.name.empty() ? "" : " as ", d.name.c_str(), static_cast<unsigned long long>(bytes_in[d.index]));
-    for (const auto& [type, n] : counts) std::printf("  %-16s %llu\n", type.c_str(), static_cast<unsigned long long>(n));
+    for (const auto& [type, n] : counts)
+      std::printf("  %-16s %llu\n", type.c_str(), static_cast<unsigned long long>(n));
     std::printf("integrity   %s\n", status ? "ok" : status.error().message.c_str());
   }
   return status ? kExitOk : kExitInput;

@@ -2,12 +2,11 @@
 //                  [--profile P] [--duration S] [--rate HZ] (--output CAPTURE | --raw FILE)
 // An emulated device session, driven by the real driver in simulated time, saved as a capture
 // (both directions, with times) or as the raw bytes the device sent.
-#include <unistd.h>
-
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include "daemon/gaitctl/command.hpp"
 #include "daemon/gaitd/config_export.hpp"
@@ -108,7 +107,8 @@ Run setup(CLI::App& sub) {
       ->required()
       ->check(CLI::IsMember({"xsens-mti", "shimmer3"}));
   sub.add_option("--seed", o->seed, "simulator seed (default 1)");
-  sub.add_option("--model", o->model, "emulator model (xsens-mti: mti-100 | mti-legacy; shimmer3: shimmer3-ls | shimmer3-bts)");
+  sub.add_option("--model", o->model,
+                 "emulator model (xsens-mti: mti-100 | mti-legacy; shimmer3: shimmer3-ls | shimmer3-bts)");
   sub.add_option("--profile", o->profile, "sensor profile variant: '' (default), datasheet, paper-fit, noise");
   sub.add_option("--duration", o->duration, "device seconds to record (default: one scenario period)");
   sub.add_option("--rate", o->rate, "sampling rate to configure (Hz; default: the driver's)");

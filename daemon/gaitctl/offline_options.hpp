@@ -14,10 +14,10 @@ class App;
 namespace gaitd::gaitctl {
 
 struct RawStreamOptions {
-  std::string inquiry;       // --inquiry HEX (Shimmer3)
-  std::string imu;           // --imu lsm303dlhc|lsm303ahtr (Shimmer3)
-  int timestamp_bytes = 0;   // --timestamp-bytes 2|3 (Shimmer3), 0 = from the stream
-  std::string output_mode;   // --output-mode (Xsens legacy MTData), decimal or 0x hex
+  std::string inquiry;      // --inquiry HEX (Shimmer3)
+  std::string imu;          // --imu lsm303dlhc|lsm303ahtr (Shimmer3)
+  int timestamp_bytes = 0;  // --timestamp-bytes 2|3 (Shimmer3), 0 = from the stream
+  std::string output_mode;  // --output-mode (Xsens legacy MTData), decimal or 0x hex
   std::string output_settings;
 };
 

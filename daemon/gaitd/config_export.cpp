@@ -17,18 +17,24 @@ std::string toml_double(double v) {
 
 const char* mode_name(core::SegmentationMode m) {
   switch (m) {
-    case core::SegmentationMode::kMotion: return "motion";
-    case core::SegmentationMode::kFixed: return "fixed";
-    case core::SegmentationMode::kMarks: return "marks";
+    case core::SegmentationMode::kMotion:
+      return "motion";
+    case core::SegmentationMode::kFixed:
+      return "fixed";
+    case core::SegmentationMode::kMarks:
+      return "marks";
   }
   return "motion";
 }
 
 const char* axis_name(core::Axis a) {
   switch (a) {
-    case core::Axis::kX: return "x";
-    case core::Axis::kY: return "y";
-    case core::Axis::kZ: return "z";
+    case core::Axis::kX:
+      return "x";
+    case core::Axis::kY:
+      return "y";
+    case core::Axis::kZ:
+      return "z";
   }
   return "z";
 }

@@ -1,10 +1,9 @@
 #include "daemon/gaitd/daemon_backend.hpp"
 
-#include <unistd.h>
-
 #include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include "daemon/gaitd/config_export.hpp"
 #include "gaitd_version.hpp"
@@ -13,7 +12,9 @@
 namespace gaitd::daemon {
 namespace {
 
-proto::WallTime now() { return std::chrono::system_clock::now(); }
+proto::WallTime now() {
+  return std::chrono::system_clock::now();
+}
 
 std::string host_name() {
   char buf[256] = {};
@@ -41,12 +42,18 @@ std::string runtime_directory() {
 
 proto::DeviceStatus proto_status(DeviceState s) {
   switch (s) {
-    case DeviceState::kConnected: return proto::DeviceStatus::kConnected;
-    case DeviceState::kConfiguring: return proto::DeviceStatus::kConfiguring;
-    case DeviceState::kStreaming: return proto::DeviceStatus::kStreaming;
-    case DeviceState::kLost: return proto::DeviceStatus::kLost;
-    case DeviceState::kReconnecting: return proto::DeviceStatus::kReconnecting;
-    case DeviceState::kStopped: return proto::DeviceStatus::kLost;
+    case DeviceState::kConnected:
+      return proto::DeviceStatus::kConnected;
+    case DeviceState::kConfiguring:
+      return proto::DeviceStatus::kConfiguring;
+    case DeviceState::kStreaming:
+      return proto::DeviceStatus::kStreaming;
+    case DeviceState::kLost:
+      return proto::DeviceStatus::kLost;
+    case DeviceState::kReconnecting:
+      return proto::DeviceStatus::kReconnecting;
+    case DeviceState::kStopped:
+      return proto::DeviceStatus::kLost;
   }
   return proto::DeviceStatus::kLost;
 }
@@ -72,7 +79,9 @@ std::vector<drivers::DeviceConfig> simulated_devices(const std::string& scenario
 DaemonBackend::DaemonBackend(DaemonConfig config, RunOptions options)
     : config_(std::move(config)), options_(std::move(options)) {}
 
-DaemonBackend::~DaemonBackend() { stop(); }
+DaemonBackend::~DaemonBackend() {
+  stop();
+}
 
 std::filesystem::path DaemonBackend::capture_directory() const {
   if (options_.record) return *options_.record;
@@ -89,9 +98,8 @@ Expected<void> DaemonBackend::start(EventSink& sink) {
   sink_ = &sink;
   core::PipelineEngine::Options engine_options;
   engine_options.segment_observer = [this](core::StreamId id, const core::SegmentResult& r,
-                                           std::span<const core::Vec3> acc, const core::EstimatorParams& p) {
-    on_segment(id, r, acc, p);
-  };
+                                           std::span<const core::Vec3> acc,
+                                           const core::EstimatorParams& p) { on_segment(id, r, acc, p); };
   engine_ = std::make_unique<core::PipelineEngine>(config_.pipeline, engine_options);
   engine_->set_output_callback([this] { drain_events(); });
   engine_->start();
@@ -116,12 +124,11 @@ Expected<void> DaemonBackend::start(EventSink& sink) {
     nlohmann::json meta;
     meta["pipeline_toml"] = export_pipeline_toml(config_.pipeline);
     ro.config_json = meta.dump();
-    recorder_ = std::make_unique<Recorder>(std::move(ro), core::SteadyClock::instance(),
-                                           [this](const proto::RecordState& state) {
-                                             if (sink_ != nullptr)
-                                               sink_->publish(Event{proto::ServerClass::kRecord, "",
-                                                                    proto::encode_record(state, {}, now()), nullptr});
-                                           });
+    recorder_ = std::make_unique<Recorder>(
+        std::move(ro), core::SteadyClock::instance(), [this](const proto::RecordState& state) {
+          if (sink_ != nullptr)
+            sink_->publish(Event{proto::ServerClass::kRecord, "", proto::encode_record(state, {}, now()), nullptr, {}});
+        });
     DeviceManagerOptions dmo;
     dmo.runtime_dir = runtime_directory();
     devices_ = std::make_unique<DeviceManager>(*engine_, *this, recorder_.get(), core::SteadyClock::instance(), dmo);
@@ -199,7 +206,8 @@ void DaemonBackend::on_device_status(const DeviceStatus& status) {
     device_states_[status.index] = status;
   }
   if (sink_ != nullptr)
-    sink_->publish(Event{proto::ServerClass::kDevice, "", proto::encode_device(device_state(status), now()), nullptr});
+    sink_->publish(
+        Event{proto::ServerClass::kDevice, "", proto::encode_device(device_state(status), now()), nullptr, {}});
 }
 
 std::vector<DeviceStatus> DaemonBackend::device_status() const {
@@ -267,7 +275,8 @@ void DaemonBackend::drain_events() {
           using T = std::decay_t<decltype(e)>;
           if constexpr (std::is_same_v<T, core::SegmentResult>) {
             const std::string name = stream_name(e.stream);
-            sink_->publish(Event{proto::ServerClass::kDistance, name, proto::encode_distance(e, name, now()), nullptr});
+            sink_->publish(
+                Event{proto::ServerClass::kDistance, name, proto::encode_distance(e, name, now()), nullptr, {}});
           } else if constexpr (std::is_same_v<T, core::SegmentEventInfo>) {
             const std::string name = stream_name(e.stream);
             std::shared_ptr<SegmentProfileData> profile;
@@ -279,15 +288,18 @@ void DaemonBackend::drain_events() {
                 if (profile) profile->event = e;
               }
             }
-            sink_->publish(Event{proto::ServerClass::kSegment, name,
-                                 proto::encode_segment(e, name, nullptr, 0, now()), std::move(profile)});
+            sink_->publish(Event{proto::ServerClass::kSegment,
+                                 name,
+                                 proto::encode_segment(e, name, nullptr, 0, now()),
+                                 std::move(profile),
+                                 {}});
           } else if constexpr (std::is_same_v<T, core::CalibrationResult>) {
             const std::string name = stream_name(e.stream);
             sink_->publish(
-                Event{proto::ServerClass::kCalibration, name, proto::encode_calibration(e, name, now()), nullptr});
+                Event{proto::ServerClass::kCalibration, name, proto::encode_calibration(e, name, now()), nullptr, {}});
           } else if constexpr (std::is_same_v<T, core::SampleEvent>) {
             const std::string name = stream_name(e.stream);
-            sink_->publish(Event{proto::ServerClass::kSample, name, proto::encode_sample(e.sample, name), nullptr});
+            sink_->publish(Event{proto::ServerClass::kSample, name, proto::encode_sample(e.sample, name), nullptr, {}});
           }
         },
         event);
@@ -303,7 +315,8 @@ std::string DaemonBackend::handle(const proto::Request& request) {
           for (const auto& s : device_status()) states.push_back(device_state(s));
           return proto::encode_devices(states, request.id, now());
         } else if constexpr (std::is_same_v<T, proto::MarkRequest>) {
-          if (!devices_) return error_reply(proto::ErrorCode::kFailed, "a replay takes its marks from the capture", request);
+          if (!devices_)
+            return error_reply(proto::ErrorCode::kFailed, "a replay takes its marks from the capture", request);
           std::uint32_t id = 0;
           {
             std::lock_guard lock(mutex_);
@@ -312,7 +325,8 @@ std::string DaemonBackend::handle(const proto::Request& request) {
           auto reached = devices_->mark([&](std::string_view s) { return body.streams.matches(s); }, id, body.label);
           if (reached.empty()) return error_reply(proto::ErrorCode::kNoStream, "no streaming stream matches", request);
           proto::MarkInfo info{body.label, reached};
-          sink_->publish(Event{proto::ServerClass::kMark, "", proto::encode_mark(info, {}, now()), nullptr});
+          sink_->publish(
+              Event{proto::ServerClass::kMark, "", proto::encode_mark(info, {}, now()), nullptr, info.streams});
           return proto::encode_mark(info, request.id, now());
         } else if constexpr (std::is_same_v<T, proto::CalibrateRequest>) {
           if (!devices_)
@@ -326,12 +340,15 @@ std::string DaemonBackend::handle(const proto::Request& request) {
             case proto::RecordAction::kStart: {
               auto started = recorder_->start(body.name);
               if (!started)
-                return error_reply(started.error().code == Errc::kBusy ? proto::ErrorCode::kBusy : proto::ErrorCode::kFailed,
-                                   started.error().message, request);
+                return error_reply(
+                    started.error().code == Errc::kBusy ? proto::ErrorCode::kBusy : proto::ErrorCode::kFailed,
+                    started.error().message, request);
               return proto::encode_record(*started, request.id, now());
             }
-            case proto::RecordAction::kStop: return proto::encode_record(recorder_->stop(), request.id, now());
-            case proto::RecordAction::kStatus: return proto::encode_record(recorder_->state(), request.id, now());
+            case proto::RecordAction::kStop:
+              return proto::encode_record(recorder_->stop(), request.id, now());
+            case proto::RecordAction::kStatus:
+              return proto::encode_record(recorder_->state(), request.id, now());
           }
           return error_reply(proto::ErrorCode::kBadArg, "unknown record action", request);
         } else {

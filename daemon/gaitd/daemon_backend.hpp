@@ -43,7 +43,7 @@ class DaemonBackend final : public Backend, public DeviceObserver {
   void drain_events();  // pipeline thread
   void on_segment(core::StreamId id, const core::SegmentResult& result, std::span<const core::Vec3> acc,
                   const core::EstimatorParams& params);  // pipeline thread
-  void housekeeping();  // SAMPLE output on/off as watchers come and go
+  void housekeeping();                                   // SAMPLE output on/off as watchers come and go
   std::string stream_name(core::StreamId id) const;
   std::vector<DeviceStatus> device_status() const;
   proto::DeviceState device_state(const DeviceStatus& status) const;
@@ -57,7 +57,7 @@ class DaemonBackend final : public Backend, public DeviceObserver {
   std::unique_ptr<DeviceManager> devices_;
   std::unique_ptr<ReplaySource> replay_;
 
-  mutable std::mutex mutex_;  // streams_, device_states_
+  mutable std::mutex mutex_;          // streams_, device_states_
   std::vector<std::string> streams_;  // by StreamId
   std::vector<double> rates_;         // by StreamId
   std::map<std::uint16_t, DeviceStatus> device_states_;

@@ -42,8 +42,8 @@ class DeviceLink final : public drivers::Transport {
  public:
   // apply: pushes a command into the named streams (called on the reading thread).
   using ApplyCommand = std::function<void(const PendingCommand&)>;
-  DeviceLink(std::unique_ptr<drivers::Transport> inner, std::uint16_t device, const core::Clock& clock,
-             CaptureTap* tap, ApplyCommand apply);
+  DeviceLink(std::unique_ptr<drivers::Transport> inner, std::uint16_t device, const core::Clock& clock, CaptureTap* tap,
+             ApplyCommand apply);
 
   Expected<std::size_t> read(std::span<std::uint8_t> buffer, std::int64_t timeout_ns) override;
   Expected<void> write(std::span<const std::uint8_t> bytes) override;

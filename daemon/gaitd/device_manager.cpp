@@ -11,12 +11,18 @@ namespace gaitd::daemon {
 
 const char* device_state_name(DeviceState state) {
   switch (state) {
-    case DeviceState::kConnected: return "connected";
-    case DeviceState::kConfiguring: return "configuring";
-    case DeviceState::kStreaming: return "streaming";
-    case DeviceState::kLost: return "lost";
-    case DeviceState::kReconnecting: return "reconnecting";
-    case DeviceState::kStopped: return "stopped";
+    case DeviceState::kConnected:
+      return "connected";
+    case DeviceState::kConfiguring:
+      return "configuring";
+    case DeviceState::kStreaming:
+      return "streaming";
+    case DeviceState::kLost:
+      return "lost";
+    case DeviceState::kReconnecting:
+      return "reconnecting";
+    case DeviceState::kStopped:
+      return "stopped";
   }
   return "unknown";
 }
@@ -159,11 +165,14 @@ DeviceManager::DeviceManager(core::PipelineEngine& engine, DeviceObserver& obser
                              const core::Clock& clock, DeviceManagerOptions options)
     : engine_(engine), observer_(observer), tap_(tap), clock_(clock), options_(std::move(options)) {}
 
-DeviceManager::~DeviceManager() { stop(); }
+DeviceManager::~DeviceManager() {
+  stop();
+}
 
 Expected<std::uint16_t> DeviceManager::add(const drivers::DeviceConfig& config) {
   const drivers::DriverFactory* factory = drivers::find_driver(config.driver);
-  if (factory == nullptr) return make_error(Errc::kInvalidArgument, "device.driver: unknown driver '" + config.driver + "'");
+  if (factory == nullptr)
+    return make_error(Errc::kInvalidArgument, "device.driver: unknown driver '" + config.driver + "'");
   if (config.port.rfind("emulate:", 0) == 0) {
     if (auto emulated = parse_emulated_port(config.port); !emulated) return emulated.error();
   }
@@ -225,8 +234,8 @@ void DeviceManager::run(Device& device) {
         auto config = parse_emulated_port(path);
         auto emulator = config ? device.factory->make_emulator(*config) : nullptr;
         if (!emulator) {
-          set_state(DeviceState::kStopped, config ? "emulator model not available for " + device.config.driver
-                                                  : config.error().message);
+          set_state(DeviceState::kStopped,
+                    config ? "emulator model not available for " + device.config.driver : config.error().message);
           return;
         }
         drivers::EmulatorHost::Options host_options;

@@ -7,11 +7,11 @@
 #include <atomic>
 #include <condition_variable>
 #include <functional>
-#include <string_view>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -29,16 +29,16 @@ const char* device_state_name(DeviceState state);
 
 struct DeviceStatus {
   std::uint16_t index = 0;
-  std::string name;          // configured name, else the device id once known, else "device<N>"
+  std::string name;  // configured name, else the device id once known, else "device<N>"
   std::string driver;
-  std::string port;          // as configured
-  std::string path;          // what was opened last ("/dev/pts/5", "usb:2639:0017:…")
+  std::string port;  // as configured
+  std::string path;  // what was opened last ("/dev/pts/5", "usb:2639:0017:…")
   DeviceState state = DeviceState::kConnected;
   drivers::DeviceInfo info;
   drivers::DecodeStats stats;
   std::vector<std::string> streams;
   std::string last_error;
-  std::uint64_t connects = 0;      // successful handshakes
+  std::uint64_t connects = 0;  // successful handshakes
   std::uint64_t bytes_in = 0, bytes_out = 0;
   std::uint64_t dropped_samples = 0;  // ring full
 };
@@ -52,7 +52,7 @@ class DeviceObserver {
 };
 
 struct DeviceManagerOptions {
-  std::string runtime_dir;                 // emulator link paths live here
+  std::string runtime_dir;  // emulator link paths live here
   std::int64_t backoff_initial_ns = 250'000'000;
   std::int64_t backoff_max_ns = 5'000'000'000;
 };

@@ -1,8 +1,7 @@
 #include "daemon/gaitd/recorder.hpp"
 
-#include <unistd.h>
-
 #include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include "proto/capture/naming.hpp"
 
@@ -21,10 +20,10 @@ struct Recorder::Device {
     std::int64_t host_ns;
     std::vector<std::uint8_t> bytes;
   };
-  std::vector<Piece> context;          // the current link's handshake (bounded)
+  std::vector<Piece> context;  // the current link's handshake (bounded)
   std::size_t context_bytes = 0;
   std::atomic<bool> in_handshake{false};
-  bool recording = false;              // guarded by mutex (handshake phase)
+  bool recording = false;  // guarded by mutex (handshake phase)
 };
 
 namespace {
@@ -105,8 +104,8 @@ void Recorder::command(std::uint16_t index, std::int64_t host_ns, const core::St
     case core::StreamCommand::Kind::kCalibrate:
     case core::StreamCommand::Kind::kCalibrateOfi:
       record.type = cap::RecordType::kCalibration;
-      record.payload =
-          cap::encode_payload(cap::CalibrationRecord{command.kind == core::StreamCommand::Kind::kCalibrateOfi, streams});
+      record.payload = cap::encode_payload(
+          cap::CalibrationRecord{command.kind == core::StreamCommand::Kind::kCalibrateOfi, streams});
       break;
     case core::StreamCommand::Kind::kDeviceLost:
       record.type = cap::RecordType::kDeviceRemoved;
@@ -142,7 +141,8 @@ void Recorder::link_streaming(std::uint16_t index) {
 
 Expected<proto::RecordState> Recorder::start(const std::string& name) {
   std::unique_lock lock(mutex_);
-  if (state_.status == proto::RecordStatus::kRecording) return make_error(Errc::kBusy, "already recording to " + state_.file);
+  if (state_.status == proto::RecordStatus::kRecording)
+    return make_error(Errc::kBusy, "already recording to " + state_.file);
   requested_name_ = name;
   start_requested_ = true;
   wake_.notify_all();
@@ -166,7 +166,9 @@ proto::RecordState Recorder::state() const {
   return state_;
 }
 
-RecorderCounters Recorder::counters() const { return RecorderCounters{dropped_chunks_.load(), dropped_bytes_.load()}; }
+RecorderCounters Recorder::counters() const {
+  return RecorderCounters{dropped_chunks_.load(), dropped_bytes_.load()};
+}
 
 Expected<void> Recorder::write_context(cap::CaptureWriter& writer, bool context) {
   for (std::size_t i = 0; i < device_count_.load(); ++i) {
@@ -298,12 +300,16 @@ bool Recorder::drain(bool write) {
       Expected<void> r;
       const auto bytes = std::span<const std::uint8_t>(chunk.data.data(), chunk.size);
       switch (chunk.kind) {
-        case ChunkKind::kIn: r = writer_->bytes_in(d.record.index, chunk.host_ns, bytes); break;
-        case ChunkKind::kOut: r = writer_->bytes_out(d.record.index, chunk.host_ns, bytes); break;
+        case ChunkKind::kIn:
+          r = writer_->bytes_in(d.record.index, chunk.host_ns, bytes);
+          break;
+        case ChunkKind::kOut:
+          r = writer_->bytes_out(d.record.index, chunk.host_ns, bytes);
+          break;
         case ChunkKind::kCommand:
-          r = writer_->append(command.type, d.record.index, chunk.host_ns,
-                              std::span(reinterpret_cast<const std::uint8_t*>(command.payload.data()),
-                                        command.payload.size()));
+          r = writer_->append(
+              command.type, d.record.index, chunk.host_ns,
+              std::span(reinterpret_cast<const std::uint8_t*>(command.payload.data()), command.payload.size()));
           break;
       }
       if (!r) {

@@ -27,16 +27,16 @@
 namespace gaitd::daemon {
 
 struct RecorderOptions {
-  std::filesystem::path directory;   // created if missing
+  std::filesystem::path directory;  // created if missing
   std::string file_template = std::string(proto::capture::kDefaultTemplate);
-  std::uint64_t rotate_bytes = 0;    // 0 = never
-  std::int64_t rotate_ns = 0;        // 0 = never
+  std::uint64_t rotate_bytes = 0;  // 0 = never
+  std::int64_t rotate_ns = 0;      // 0 = never
   std::int64_t flush_ns = 200'000'000;
   std::int64_t sync_ns = 1'000'000'000;
   std::string release;
   std::string host;
-  std::string config_json = "{}";    // the effective configuration (capture metadata)
-  std::size_t ring_chunks = 4096;    // per device; a chunk holds up to kChunkBytes
+  std::string config_json = "{}";  // the effective configuration (capture metadata)
+  std::size_t ring_chunks = 4096;  // per device; a chunk holds up to kChunkBytes
 };
 
 struct RecorderCounters {

@@ -16,7 +16,9 @@ ReplaySource::ReplaySource(std::unique_ptr<offline::CaptureFeed> feed, double sp
                            DeviceObserver& observer, const core::Clock& clock)
     : feed_(std::move(feed)), speed_(speed), engine_(engine), observer_(observer), clock_(clock), host_(*this) {}
 
-ReplaySource::~ReplaySource() { stop(); }
+ReplaySource::~ReplaySource() {
+  stop();
+}
 
 void ReplaySource::start() {
   thread_ = std::thread([this] { run(); });
@@ -102,7 +104,8 @@ void ReplaySource::run() {
         first_host_ns = record.host_ns;
         have_first = true;
       }
-      const auto due = start_ns + static_cast<std::int64_t>(static_cast<double>(record.host_ns - first_host_ns) / speed_);
+      const auto due =
+          start_ns + static_cast<std::int64_t>(static_cast<double>(record.host_ns - first_host_ns) / speed_);
       while (!stop_.load()) {
         const std::int64_t wait = due - clock_.now_ns();
         if (wait <= 0) break;

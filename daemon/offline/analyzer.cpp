@@ -55,10 +55,8 @@ void Analyzer::on_stream(std::size_t stream, const core::StreamInfo& info) {
     if (error_.code == Errc::kOk) error_ = pipeline.error();
     return;
   }
-  (*pipeline)->set_segment_observer(
-      [this, stream](const core::SegmentResult& r, std::span<const core::Vec3> acc, const core::EstimatorParams& p) {
-        on_segment(stream, r, acc, p);
-      });
+  (*pipeline)->set_segment_observer([this, stream](const core::SegmentResult& r, std::span<const core::Vec3> acc,
+                                                   const core::EstimatorParams& p) { on_segment(stream, r, acc, p); });
   pipelines_[stream] = std::move(*pipeline);
 }
 

@@ -26,7 +26,7 @@ struct AnalyzeOptions {
 struct AnalyzedSegment {
   std::string stream;
   core::SegmentResult result;
-  std::vector<core::Vec3> acc;                                   // only with keep_samples
+  std::vector<core::Vec3> acc;                                       // only with keep_samples
   std::array<std::vector<core::Vec3>, core::kMethodCount> profiles;  // only with keep_samples
   double fs = 0.0;
 };

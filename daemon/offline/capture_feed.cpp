@@ -37,8 +37,9 @@ Expected<bool> CaptureFeed::next(FeedRecord& record) {
         return true;
       case cap::RecordType::kDeviceAdded: {
         auto device = cap::decode_device_added(view.payload);
-        if (!device) return make_error(Errc::kCorrupt, device.error().message + " (record at offset " +
-                                                           std::to_string(view.offset) + ")");
+        if (!device)
+          return make_error(Errc::kCorrupt,
+                            device.error().message + " (record at offset " + std::to_string(view.offset) + ")");
         record.kind = FeedRecord::Kind::kDeviceAdded;
         record.device = device->index;
         record.driver = device->driver;
@@ -64,7 +65,8 @@ Expected<bool> CaptureFeed::next(FeedRecord& record) {
         auto cal = cap::decode_calibration(view.payload);
         if (!cal) continue;
         record.kind = FeedRecord::Kind::kCommand;
-        record.command.kind = cal->ofi ? core::StreamCommand::Kind::kCalibrateOfi : core::StreamCommand::Kind::kCalibrate;
+        record.command.kind =
+            cal->ofi ? core::StreamCommand::Kind::kCalibrateOfi : core::StreamCommand::Kind::kCalibrate;
         record.command.host_ns = view.host_ns;
         record.streams = std::move(cal->streams);
         return true;

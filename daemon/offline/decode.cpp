@@ -9,7 +9,9 @@
 namespace gaitd::offline {
 namespace {
 
-nlohmann::json vec(const core::Vec3& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+nlohmann::json vec(const core::Vec3& v) {
+  return nlohmann::json::array({v.x(), v.y(), v.z()});
+}
 
 class DecodeSink final : public StreamSink {
  public:

@@ -34,7 +34,9 @@ std::string fmt(double v, int precision = 4) {
   return os.str();
 }
 
-std::string method_label(Method m) { return upper(std::string(core::method_name(m))); }
+std::string method_label(Method m) {
+  return upper(std::string(core::method_name(m)));
+}
 
 std::string head(const std::string& title) {
   return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + xml_escape(title) +
@@ -109,8 +111,8 @@ std::string figure5(const Reproduction& r, const PaperTables& paper) {
                    {"effective integration time (s)", false}, {"RMS error (cm)", false});
       std::size_t colour = 0;
       for (Method method : {Method::kMsi, Method::kOfi, Method::kDdi}) {  // as the paper's Figure 5
-        const auto slot = static_cast<std::size_t>(
-            std::find(kPaperMethods.begin(), kPaperMethods.end(), method) - kPaperMethods.begin());
+        const auto slot = static_cast<std::size_t>(std::find(kPaperMethods.begin(), kPaperMethods.end(), method) -
+                                                   kPaperMethods.begin());
         SvgSeries ours, theirs;
         ours.label = method_label(method) + " simulated";
         ours.color = palette(colour + 1);
@@ -300,10 +302,12 @@ std::string render_reproduction_report(const Reproduction& r, const PaperTables&
   std::ostringstream html;
   html << head("gaitd: reproduction of Alvarez, Álvarez & López (2018), accelerometry-based distance estimation");
   html << "<p class=\"note\">Full stack: simulator → emulated devices (Xsens MTi legacy at 120 Hz; Shimmer3 LN and "
-          "WR at 512 Hz) → real drivers in simulated time → calibration (TRIAD) → segmentation → estimators. Profile <code>"
+          "WR at 512 Hz) → real drivers in simulated time → calibration (TRIAD) → segmentation → estimators. Profile "
+          "<code>"
        << xml_escape(r.options.profile) << "</code>, seed " << r.options.seed << ", " << r.options.repetitions
        << " strokes per experiment and sensor, " << fmt(r.options.static_duration_s) << " s static recordings; "
-       << fmt(r.wall_seconds, 3) << " s wall time. RMS is the ordinary root mean square (the paper's Eq. 3 has a "
+       << fmt(r.wall_seconds, 3)
+       << " s wall time. RMS is the ordinary root mean square (the paper's Eq. 3 has a "
           "misplaced 1/M). Reading guide: docs/REPORT.md.</p>\n";
   if (!r.statics.empty()) {
     html << "<h2>Figure 4 analogue: static error growth</h2>\n<p class=\"note\">Filled markers: simulated; hollow: "
@@ -411,8 +415,9 @@ std::string render_analysis_report(const std::vector<AnalyzedSegment>& segments,
            << "</td><td>" << r.samples << "</td>";
       for (std::size_t m = 0; m < core::kAllMethods.size(); ++m)
         html << "<td>" << (r.estimates[m].present ? fmt(r.estimates[m].distance * 100, 4) : "–") << "</td>";
-      html << "<td>" << fmt(r.estimates[static_cast<std::size_t>(Method::kMsi)].noise * 100, 3) << "</td><td class=\"l\">"
-           << xml_escape(quality_flags(r.quality)) << (r.valid ? "" : " (invalid)") << "</td></tr>\n";
+      html << "<td>" << fmt(r.estimates[static_cast<std::size_t>(Method::kMsi)].noise * 100, 3)
+           << "</td><td class=\"l\">" << xml_escape(quality_flags(r.quality)) << (r.valid ? "" : " (invalid)")
+           << "</td></tr>\n";
     }
     html << "</table>\n";
   }

@@ -16,8 +16,8 @@ namespace gaitd::offline {
 std::string render_reproduction_report(const Reproduction& result, const PaperTables& paper);
 
 struct AnalysisReportInfo {
-  std::string input;   // the capture or raw file analysed
-  std::string config;  // a one-line description of the pipeline configuration
+  std::string input;                      // the capture or raw file analysed
+  std::string config;                     // a one-line description of the pipeline configuration
   std::size_t max_profile_segments = 12;  // per stream, segments drawn with their profiles
 };
 

@@ -86,7 +86,9 @@ Expected<std::vector<std::vector<double>>> numeric_rows(std::string_view text, s
 }
 
 // Paper sensor names → ours (Table A1 calls LS "LN"; the CSV already says LS).
-std::string sensor_id(const std::string& paper) { return lower(paper == "LN" ? std::string("LS") : paper); }
+std::string sensor_id(const std::string& paper) {
+  return lower(paper == "LN" ? std::string("LS") : paper);
+}
 
 // Which Table A2–A7 row an experiment is: short/large × effective time (Exp 8 is tabulated at 0.5 s).
 int experiment_of(const std::string& range, double time_s) {
@@ -102,10 +104,10 @@ int experiment_of(const std::string& range, double time_s) {
 // One emulated device through the full stack.
 
 struct SensorSpec {
-  std::string id;         // "xs", "ls", "wr"
-  std::string driver;     // registry name
-  std::string model;      // emulator model
-  std::string stream;     // stream name suffix
+  std::string id;      // "xs", "ls", "wr"
+  std::string driver;  // registry name
+  std::string model;   // emulator model
+  std::string stream;  // stream name suffix
   double rate_hz = 0.0;
 };
 
@@ -162,8 +164,8 @@ class RunSink final : public drivers::SessionSink {
     for (const auto& id : sensors_) {
       const SensorSpec* spec = find_sensor(id);
       const std::string& name = info.name;
-      if (name.size() < spec->stream.size() || name.compare(name.size() - spec->stream.size(), spec->stream.size(),
-                                                            spec->stream) != 0)
+      if (name.size() < spec->stream.size() ||
+          name.compare(name.size() - spec->stream.size(), spec->stream.size(), spec->stream) != 0)
         continue;
       auto& slots = out_[id];
       slots.resize(configs_.size());
@@ -185,14 +187,13 @@ class RunSink final : public drivers::SessionSink {
         if (keep_acc_) {
           Collected* out = tap.out;
           const int axis = static_cast<int>(configs_[c].axis);
-          tap.pipeline->set_segment_observer(
-              [out, axis](const core::SegmentResult&, std::span<const core::Vec3> acc,
-                          const core::EstimatorParams& params) {
-                std::vector<double> z(acc.size());
-                for (std::size_t k = 0; k < acc.size(); ++k) z[k] = acc[k][axis];
-                out->acc.push_back(std::move(z));
-                out->params.push_back(params);
-              });
+          tap.pipeline->set_segment_observer([out, axis](const core::SegmentResult&, std::span<const core::Vec3> acc,
+                                                         const core::EstimatorParams& params) {
+            std::vector<double> z(acc.size());
+            for (std::size_t k = 0; k < acc.size(); ++k) z[k] = acc[k][axis];
+            out->acc.push_back(std::move(z));
+            out->params.push_back(params);
+          });
         }
         taps.push_back(std::move(tap));
       }
@@ -233,8 +234,8 @@ Expected<void> run_device(const SensorSpec& family, const std::vector<std::strin
   emulator.rate_hz = family.rate_hz;
   auto device = factory->make_emulator(emulator);
   if (!device)
-    return make_error(Errc::kUnsupported, family.driver + ": no emulator for model '" + family.model +
-                                              "' with profile '" + profile + "'");
+    return make_error(Errc::kUnsupported,
+                      family.driver + ": no emulator for model '" + family.model + "' with profile '" + profile + "'");
   drivers::DeviceConfig config;
   config.driver = family.driver;
   config.port = "emulate:" + scenario;
@@ -255,8 +256,8 @@ Expected<void> run_device(const SensorSpec& family, const std::vector<std::strin
   driver->halt(link);
   for (const auto& id : sensors)
     if (out.find(id) == out.end())
-      return make_error(Errc::kProtocol, family.driver + ": the device published no '" + find_sensor(id)->stream +
-                                             "' stream");
+      return make_error(Errc::kProtocol,
+                        family.driver + ": the device published no '" + find_sensor(id)->stream + "' stream");
   return {};
 }
 
@@ -467,18 +468,18 @@ Expected<void> run_motion(const ReproduceOptions& options, Reproduction& result,
     if (!scenario) return scenario.error();
     scenario->repeat();
     const auto strokes_per_period = scenario->strokes().size();
-    const long periods = (options.repetitions + static_cast<long>(strokes_per_period) - 1) /
-                         static_cast<long>(strokes_per_period);
+    const long periods =
+        (options.repetitions + static_cast<long>(strokes_per_period) - 1) / static_cast<long>(strokes_per_period);
     // Calibration needs the lead rest; one extra period covers the emulator's start-up offset.
     const double duration = static_cast<double>(periods + 1) * scenario->period() + 1.0;
     for (const auto& [family, sensors] : devices_for(options.sensors)) {
       if (progress) progress("motion: experiment " + std::to_string(experiment) + ", " + family->driver);
       std::map<std::string, std::vector<Collected>> out;
       const std::string emu_profile = options.profile == "datasheet" ? "noise" : options.profile;
-      if (auto ok = run_device(*family, sensors, "paper:exp" + std::to_string(experiment),
-                               mix_seed(options.seed, static_cast<std::uint64_t>(experiment),
-                                        family == &kSensors[0] ? 0 : 1),
-                               emu_profile, configs, true, duration, out);
+      if (auto ok =
+              run_device(*family, sensors, "paper:exp" + std::to_string(experiment),
+                         mix_seed(options.seed, static_cast<std::uint64_t>(experiment), family == &kSensors[0] ? 0 : 1),
+                         emu_profile, configs, true, duration, out);
           !ok)
         return ok;
       for (const auto& id : sensors) {
@@ -489,11 +490,11 @@ Expected<void> run_motion(const ReproduceOptions& options, Reproduction& result,
         for (const auto& c : got.calibrations)
           if (c.kind == core::CalibrationKind::kOfi) cell.ofi_fc = c.ofi_fc;
         double delta = 0.0;
-        auto matches =
-            match_segments(got.results, *scenario, config.segmentation.margin_s, &cell.spurious, &delta);
+        auto matches = match_segments(got.results, *scenario, config.segmentation.margin_s, &cell.spurious, &delta);
         // The first `repetitions` stroke instances in time order.
         std::sort(matches.begin(), matches.end(), [](const Match& a, const Match& b) { return a.segment < b.segment; });
-        if (matches.size() > static_cast<std::size_t>(options.repetitions)) matches.resize(static_cast<std::size_t>(options.repetitions));
+        if (matches.size() > static_cast<std::size_t>(options.repetitions))
+          matches.resize(static_cast<std::size_t>(options.repetitions));
         cell.strokes = static_cast<std::size_t>(options.repetitions);
         cell.matched = matches.size();
         std::array<std::vector<double>, 5> errors;
@@ -665,7 +666,8 @@ Expected<PaperTables> load_paper_tables() {
   {
     auto rows = numeric_rows(paper_data::kTable2, "table2_experiments.csv", 6, nullptr, 0);
     if (!rows) return rows.error();
-    for (const auto& r : *rows) t.experiments.push_back({static_cast<int>(r[0]), r[1] / 100.0, r[2] / 100.0, r[3], r[4]});
+    for (const auto& r : *rows)
+      t.experiments.push_back({static_cast<int>(r[0]), r[1] / 100.0, r[2] / 100.0, r[3], r[4]});
   }
   {
     // Column 1 is the sensor name between two numeric columns: parsed here.
@@ -689,7 +691,8 @@ Expected<PaperTables> load_paper_tables() {
         s.sensor = sensor_id(cells[1]);
         for (int m = 0; m < 5; ++m) s.rms_m[m] = std::stod(cells[2 + m]) * 1e-3;
       } catch (const std::exception&) {
-        return make_error(Errc::kCorrupt, "tableA1_static_rms_mm.csv line " + std::to_string(number) + ": not a number");
+        return make_error(Errc::kCorrupt,
+                          "tableA1_static_rms_mm.csv line " + std::to_string(number) + ": not a number");
       }
       t.statics.push_back(s);
     }
@@ -728,12 +731,14 @@ Expected<PaperTables> load_paper_tables() {
 
 Expected<Reproduction> reproduce_paper(const ReproduceOptions& options, const Progress& progress) {
   if (options.profile != "paper-fit" && options.profile != "datasheet")
-    return make_error(Errc::kInvalidArgument, "--profile: expected paper-fit or datasheet (got '" + options.profile + "')");
+    return make_error(Errc::kInvalidArgument,
+                      "--profile: expected paper-fit or datasheet (got '" + options.profile + "')");
   if (options.repetitions < 1) return make_error(Errc::kInvalidArgument, "--repetitions: must be at least 1");
   for (const auto& s : options.sensors)
     if (!find_sensor(s)) return make_error(Errc::kInvalidArgument, "--sensors: unknown sensor '" + s + "'");
   for (int e : options.experiments)
-    if (e < 1 || e > 8) return make_error(Errc::kInvalidArgument, "--experiments: " + std::to_string(e) + " is not 1..8");
+    if (e < 1 || e > 8)
+      return make_error(Errc::kInvalidArgument, "--experiments: " + std::to_string(e) + " is not 1..8");
   const auto start = std::chrono::steady_clock::now();
   Reproduction result;
   result.options = options;
@@ -768,7 +773,8 @@ std::string markdown_tables(const Reproduction& r, const PaperTables& paper) {
     }
     md << ' ' << fmt(c.model[0] * 1e3) << " | " << fmt(c.model[2] * 1e3) << " |\n";
   }
-  md << "\n### Cubic fit RMS² = a·t³ on τ = 0.2–1.6 s (mm²/s³)\n\n| sensor | method | a (ours) | a (paper) | ratio | SSE (mm²) |\n|---|---|---|---|---|---|\n";
+  md << "\n### Cubic fit RMS² = a·t³ on τ = 0.2–1.6 s (mm²/s³)\n\n| sensor | method | a (ours) | a (paper) | ratio | "
+        "SSE (mm²) |\n|---|---|---|---|---|---|\n";
   for (const auto& f : r.fits)
     md << "| " << f.sensor << " | " << core::method_name(f.method) << " | " << fmt(f.a_mm2_s3) << " | "
        << fmt(f.paper_a_mm2_s3) << " | " << ratio(f.a_mm2_s3, f.paper_a_mm2_s3) << " | " << fmt(f.sse_mm2, 3) << " |\n";

@@ -25,15 +25,14 @@
 namespace gaitd::offline {
 
 // The paper's five methods, in its column order (LRI is the multiplicative reset of METHODS.md).
-inline constexpr std::array<core::Method, 5> kPaperMethods = {core::Method::kCms, core::Method::kLri,
-                                                              core::Method::kMsi, core::Method::kOfi,
-                                                              core::Method::kDdi};
+inline constexpr std::array<core::Method, 5> kPaperMethods = {
+    core::Method::kCms, core::Method::kLri, core::Method::kMsi, core::Method::kOfi, core::Method::kDdi};
 
 // The seed paper's tables (tests/data/paper/*.csv, compiled into the binary).
 struct PaperTables {
   struct Static {  // Table A1
     double window_s = 0.0;
-    std::string sensor;            // "xs", "ls", "wr"
+    std::string sensor;             // "xs", "ls", "wr"
     std::array<double, 5> rms_m{};  // kPaperMethods order
   };
   struct Motion {  // Tables A2–A7
@@ -65,7 +64,7 @@ struct PaperTables {
 Expected<PaperTables> load_paper_tables();
 
 struct ReproduceOptions {
-  int repetitions = 50;      // strokes per experiment and sensor
+  int repetitions = 50;  // strokes per experiment and sensor
   std::uint64_t seed = 1;
   std::string profile = "paper-fit";  // "paper-fit" | "datasheet" (Table 3 only)
   std::vector<std::string> sensors = {"xs", "ls", "wr"};
@@ -74,7 +73,7 @@ struct ReproduceOptions {
   double static_duration_s = 600.0;  // device time of each static recording
   bool run_static = true;
   bool run_motion = true;
-  std::size_t traces_per_cell = 3;   // segments per (sensor, experiment) kept with profiles (Figure 7)
+  std::size_t traces_per_cell = 3;  // segments per (sensor, experiment) kept with profiles (Figure 7)
 };
 
 // Signed errors (m): mean, SD (population) and RMS, RMS² = mean² + SD².
@@ -87,9 +86,9 @@ struct ErrorStats {
 struct StaticCell {
   std::string sensor;
   double window_s = 0.0;
-  std::size_t windows = 0;                  // fixed windows measured
-  std::array<ErrorStats, 5> methods{};      // final displacement (truth 0)
-  std::array<double, 5> model{};            // analytic prediction (m); NaN where none (OFI)
+  std::size_t windows = 0;              // fixed windows measured
+  std::array<ErrorStats, 5> methods{};  // final displacement (truth 0)
+  std::array<double, 5> model{};        // analytic prediction (m); NaN where none (OFI)
 };
 
 struct CubicFit {  // RMS² = a·t³ on τ ∈ {0.2, 0.4, 0.8, 1.6} s (seed §4.1)
@@ -103,17 +102,17 @@ struct CubicFit {  // RMS² = a·t³ on τ ∈ {0.2, 0.4, 0.8, 1.6} s (seed §4.
 struct MotionCell {
   std::string sensor;
   int experiment = 0;
-  double distance_m = 0.0;     // |D|
-  double duration_s = 0.0;     // mean segment duration
-  std::array<ErrorStats, 5> methods{};  // e = sign(D)·D̂ − |D|
-  std::size_t strokes = 0;     // ground-truth strokes expected in the run
-  std::size_t matched = 0;     // segments matched to a stroke (used for the statistics)
-  std::size_t spurious = 0;    // segments matching no stroke
+  double distance_m = 0.0;                                // |D|
+  double duration_s = 0.0;                                // mean segment duration
+  std::array<ErrorStats, 5> methods{};                    // e = sign(D)·D̂ − |D|
+  std::size_t strokes = 0;                                // ground-truth strokes expected in the run
+  std::size_t matched = 0;                                // segments matched to a stroke (used for the statistics)
+  std::size_t spurious = 0;                               // segments matching no stroke
   std::size_t saturated = 0, bandwidth = 0, invalid = 0;  // flagged matched segments
-  double peak_acc = 0.0;       // mean peak in the motion direction, m/s² (> 0)
-  double peak_dec = 0.0;       // mean deceleration peak in the motion direction (< 0)
-  double true_peak_acc = 0.0, true_peak_dec = 0.0;  // simulator ground truth
-  double ofi_fc = 0.0;         // OFI cut-off chosen on the calibration segment (Hz)
+  double peak_acc = 0.0;                                  // mean peak in the motion direction, m/s² (> 0)
+  double peak_dec = 0.0;                                  // mean deceleration peak in the motion direction (< 0)
+  double true_peak_acc = 0.0, true_peak_dec = 0.0;        // simulator ground truth
+  double ofi_fc = 0.0;                                    // OFI cut-off chosen on the calibration segment (Hz)
 };
 
 // One segment with every method's displacement profile along the motion (Figure 7).
@@ -121,9 +120,9 @@ struct ProfileTrace {
   std::string sensor;
   int experiment = 0;
   double fs = 0.0;
-  double distance_m = 0.0;            // signed truth
-  std::vector<double> acc;            // motion acceleration along the axis, m/s²
-  std::vector<double> truth;          // true displacement since segment start, m
+  double distance_m = 0.0;                      // signed truth
+  std::vector<double> acc;                      // motion acceleration along the axis, m/s²
+  std::vector<double> truth;                    // true displacement since segment start, m
   std::array<std::vector<double>, 5> profiles;  // kPaperMethods order, m
 };
 

@@ -22,7 +22,9 @@ std::string tick_text(double v) {
   return os.str();
 }
 
-bool usable(double v, bool log) { return std::isfinite(v) && (!log || v > 0.0); }
+bool usable(double v, bool log) {
+  return std::isfinite(v) && (!log || v > 0.0);
+}
 
 struct Scale {
   double lo = 0.0, hi = 1.0;
@@ -84,11 +86,20 @@ std::string xml_escape(const std::string& text) {
   out.reserve(text.size());
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -103,8 +114,9 @@ bool SvgPlot::empty() const {
 
 std::string SvgPlot::render(int width, int height) const {
   constexpr double kLeft = 64, kRight = 12, kTop = 28, kBottom = 46;
-  const double legend_h = 16.0 * static_cast<double>(std::count_if(series_.begin(), series_.end(),
-                                                                   [](const SvgSeries& s) { return !s.label.empty(); }));
+  const double legend_h =
+      16.0 * static_cast<double>(
+                 std::count_if(series_.begin(), series_.end(), [](const SvgSeries& s) { return !s.label.empty(); }));
   const double plot_h = height - kTop - kBottom;
   const double total_h = height + legend_h + 6;
 
@@ -191,7 +203,8 @@ std::string SvgPlot::render(int width, int height) const {
       if (!usable(s.x[i], x_.log) || !usable(s.lo[i], y_.log)) continue;
       d << 'L' << num(sx.map(s.x[i])) << ',' << num(sy.map(s.lo[i]));
     }
-    if (!first) svg << "<path class=\"band\" d=\"" << d.str() << "Z\" fill=\"" << s.color << "\" fill-opacity=\"0.2\"/>\n";
+    if (!first)
+      svg << "<path class=\"band\" d=\"" << d.str() << "Z\" fill=\"" << s.color << "\" fill-opacity=\"0.2\"/>\n";
   }
   for (const auto& s : series_) {
     const std::size_t n = std::min(s.x.size(), s.y.size());
@@ -222,8 +235,8 @@ std::string SvgPlot::render(int width, int height) const {
   double ly = height + 4;
   for (const auto& s : series_) {
     if (s.label.empty()) continue;
-    svg << "<line x1=\"" << num(kLeft) << "\" y1=\"" << num(ly) << "\" x2=\"" << num(kLeft + 22) << "\" y2=\"" << num(ly)
-        << "\" stroke=\"" << s.color << "\" stroke-width=\"" << (s.line ? "1.6" : "0") << "\""
+    svg << "<line x1=\"" << num(kLeft) << "\" y1=\"" << num(ly) << "\" x2=\"" << num(kLeft + 22) << "\" y2=\""
+        << num(ly) << "\" stroke=\"" << s.color << "\" stroke-width=\"" << (s.line ? "1.6" : "0") << "\""
         << (s.dash.empty() ? "" : " stroke-dasharray=\"" + s.dash + "\"") << "/>\n";
     if (s.markers)
       svg << "<circle cx=\"" << num(kLeft + 11) << "\" cy=\"" << num(ly) << "\" r=\"3.2\" fill=\""

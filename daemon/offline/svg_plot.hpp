@@ -8,7 +8,7 @@
 namespace gaitd::offline {
 
 struct SvgSeries {
-  std::string label;           // legend text ("" = not in the legend)
+  std::string label;  // legend text ("" = not in the legend)
   std::string color = "#1f77b4";
   std::vector<double> x, y;
   bool line = true;

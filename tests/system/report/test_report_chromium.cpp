@@ -1,12 +1,11 @@
 // The reproduction report rendered by a real browser: headless Chromium (Debian `chromium`) draws
 // the HTML of a real (small) reproduction to PNG; the PNG must be non-blank and colourful, and the
 // HTML must hold the SVG elements a reader needs. Skips when chromium is not installed.
-#include <gtest/gtest.h>
-
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <gtest/gtest.h>
 #include <sstream>
 
 #include "daemon/offline/report.hpp"
@@ -43,9 +42,9 @@ TEST(ReportInChromium, RendersNonBlankPlots) {
   const std::string html = render_reproduction_report(*result, *paper);
   // Expected elements: one SVG per figure panel, paths, markers, labelled axes with units.
   EXPECT_GE(std::count(html.begin(), html.end(), '\n'), 100);
-  for (const char* needle : {"<svg", "class=\"line\"", "class=\"marker\"", "class=\"band\"",
-                             "integration time τ (s)", "RMS of final displacement (mm)", "displacement (cm)",
-                             "acceleration in motion direction (m/s²)", "<table>"})
+  for (const char* needle :
+       {"<svg", "class=\"line\"", "class=\"marker\"", "class=\"band\"", "integration time τ (s)",
+        "RMS of final displacement (mm)", "displacement (cm)", "acceleration in motion direction (m/s²)", "<table>"})
     EXPECT_NE(html.find(needle), std::string::npos) << needle;
 
   const auto dir = std::filesystem::temp_directory_path() / ("gaitd-report-" + std::to_string(getpid()));
@@ -55,14 +54,15 @@ TEST(ReportInChromium, RendersNonBlankPlots) {
   ASSERT_TRUE(write_report_file(page.string(), html));
   const std::string command =
       "chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking "
-      "--disable-component-update --disable-sync --user-data-dir=" + (dir / "profile").string() +
-      " --screenshot=" + png.string() + " --window-size=1400,4000 file://" + page.string() + " >/dev/null 2>&1";
+      "--disable-component-update --disable-sync --user-data-dir=" +
+      (dir / "profile").string() + " --screenshot=" + png.string() + " --window-size=1400,4000 file://" +
+      page.string() + " >/dev/null 2>&1";
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
   ASSERT_TRUE(std::filesystem::exists(png));
   const char* root = std::getenv("GAITD_SOURCE_DIR");
   int status = 0;
-  const std::string stats = run("python3 " + std::string(root ? root : ".") + "/tests/system/report/png_stats.py " +
-                                    png.string(), &status);
+  const std::string stats =
+      run("python3 " + std::string(root ? root : ".") + "/tests/system/report/png_stats.py " + png.string(), &status);
   ASSERT_EQ(status, 0) << stats;
   std::istringstream in(stats);
   int w = 0, h = 0, colours = 0;

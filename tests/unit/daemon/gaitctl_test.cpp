@@ -141,8 +141,8 @@ TEST_F(GaitctlTest, CalibrateWaitsForResults) {
       core::CalibrationResult r;
       r.ok = stream != "shimmer3-A1B2/accel_wr";
       r.gravity = 9.81;
-      backend_.sink()->publish(
-          Event{proto::ServerClass::kCalibration, stream, proto::encode_calibration(r, stream, std::nullopt), nullptr});
+      backend_.sink()->publish(Event{
+          proto::ServerClass::kCalibration, stream, proto::encode_calibration(r, stream, std::nullopt), nullptr, {}});
     }
   });
   const int code = gaitctl({"calibrate", "--socket", socket_, "--format", "table", "--timeout", "20"}, out, err);

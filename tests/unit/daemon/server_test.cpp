@@ -197,7 +197,7 @@ TEST_F(ServerTest, WatchFiltersClassesStreamsAndDecimation) {
   ASSERT_TRUE(sink.publish(ScriptedBackend::distance("shimmer3-A1B2/accel_ln", 1)));
   ASSERT_TRUE(sink.publish(ScriptedBackend::distance("mti-03700123/acc", 2)));
   ASSERT_TRUE(sink.publish(
-      Event{proto::ServerClass::kDevice, "", proto::encode_device(proto::DeviceState{}, std::nullopt), nullptr}));
+      Event{proto::ServerClass::kDevice, "", proto::encode_device(proto::DeviceState{}, std::nullopt), nullptr, {}}));
   // A marker so each client knows the burst is over.
   const auto marker = [](LineClient& c) { return c.request(R"({"cmd":"ping"})", "PONG"); };
 
@@ -253,8 +253,8 @@ TEST_F(ServerTest, MarkGoesToClientsWatchingAnyOfItsStreams) {
   Event mark{proto::ServerClass::kMark, "", proto::encode_mark(info, "", std::nullopt), nullptr, info.streams};
   ASSERT_TRUE(backend.sink()->publish(std::move(mark)));
   // RECORD is not tied to streams: both get it.
-  ASSERT_TRUE(backend.sink()->publish(
-      Event{proto::ServerClass::kRecord, "", proto::encode_record(proto::RecordState{}, "", std::nullopt), nullptr, {}}));
+  ASSERT_TRUE(backend.sink()->publish(Event{
+      proto::ServerClass::kRecord, "", proto::encode_record(proto::RecordState{}, "", std::nullopt), nullptr, {}}));
   auto m = shimmer.read_json();
   ASSERT_TRUE(m);
   EXPECT_EQ((*m)["class"], "MARK");
@@ -286,7 +286,7 @@ TEST_F(ServerTest, SegmentProfilesPerClient) {
   }
   const std::string stream = "mti-03700123/acc";
   Event e{proto::ServerClass::kSegment, stream, proto::encode_segment(data->event, stream, nullptr, 0, std::nullopt),
-          data};
+          data, {}};
   ASSERT_TRUE(backend.sink()->publish(std::move(e)));
   auto p = plain.read_class("SEGMENT");
   auto q = profiled.read_class("SEGMENT");

@@ -270,13 +270,13 @@ class ScriptedBackend final : public Backend {
       e.vector = core::Vec3(0, 0, e.distance);
       e.noise = 0.002;
     }
-    return Event{proto::ServerClass::kDistance, stream, proto::encode_distance(r, stream, std::nullopt), nullptr};
+    return Event{proto::ServerClass::kDistance, stream, proto::encode_distance(r, stream, std::nullopt), nullptr, {}};
   }
   static Event sample(const std::string& stream, double t) {
     core::CalibratedSample s;
     s.t = t;
     s.acc = core::Vec3(0.1, -0.2, 9.81);
-    return Event{proto::ServerClass::kSample, stream, proto::encode_sample(s, stream), nullptr};
+    return Event{proto::ServerClass::kSample, stream, proto::encode_sample(s, stream), nullptr, {}};
   }
 
  private:
