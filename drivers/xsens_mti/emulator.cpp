@@ -107,7 +107,8 @@ std::unique_ptr<XsensEmulator> XsensEmulator::create(const EmulatorConfig& confi
   if (!scenario) return fail(scenario.error().message);
   scenario->repeat(config.repeat);
   // Profile "xs" (Table 3: the MTi the paper used) for both models; see docs/devices/xsens_mti.md.
-  auto profile = core::sim::sensor_profile("xs");
+  // Table 3's "xs" profile, in the requested variant (EmulatorConfig::profile: "noise", "paper-fit", ...).
+  auto profile = core::sim::sensor_profile(config.profile.empty() ? std::string("xs") : "xs:" + config.profile);
   if (!profile) return fail(profile.error().message);
   profile->info.rate_hz = rate;
   auto sim = core::sim::SensorSimulator::create(*profile, *scenario, core::Mat3::Identity(), config.seed);

@@ -297,5 +297,15 @@ TEST(XsensEmulator, UnknownModelAndBadRatesAreRefused) {
   EXPECT_EQ(XsensEmulator::create(c, {}, &why), nullptr);
 }
 
+TEST(XsensEmulator, SensorProfileVariantIsHonouredAndUnknownOnesRefused) {
+  std::string why;
+  EmulatorConfig c = config("mti-legacy");
+  c.profile = "paper-fit";
+  EXPECT_NE(XsensEmulator::create(c, {}, &why), nullptr) << why;
+  c.profile = "no-such-variant";
+  EXPECT_EQ(XsensEmulator::create(c, {}, &why), nullptr);
+  EXPECT_NE(why.find("no-such-variant"), std::string::npos) << why;
+}
+
 }  // namespace
 }  // namespace gaitd::drivers::xsens
