@@ -22,6 +22,8 @@ struct DriverFactory {
   std::unique_ptr<Emulator> (*make_emulator)(const EmulatorConfig& config);
   // True if a USB device with this VID:PID is one of ours (auto-detection, udev rules).
   bool (*claims_usb)(std::uint16_t vid, std::uint16_t pid);
+  // True if the family streams over Bluetooth SPP: auto-detection then probes rfcomm ports too.
+  bool probes_bluetooth;
 };
 
 std::span<const DriverFactory* const> driver_factories();

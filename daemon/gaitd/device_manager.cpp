@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "daemon/gaitd/port_resolver.hpp"
 #include "drivers/transport/port_enumeration.hpp"
 
 namespace gaitd::daemon {
@@ -105,6 +106,10 @@ struct DeviceManager::Device final : drivers::SessionSink {
   std::unique_ptr<drivers::EmulatorHost> emulator;
   drivers::Driver* driver = nullptr;
   std::uint64_t samples_since_snapshot = 0;
+  // port = "auto": the port this device holds now, and candidates whose handshake failed this round
+  // (both guarded by the manager's mutex_, which also guards claimed_ports_).
+  std::string claimed_port;
+  std::set<std::string> auto_tried;
 
   void on_stream(std::size_t local, const core::StreamInfo& info) override {
     core::StreamInput* input = nullptr;
@@ -249,9 +254,19 @@ void DeviceManager::run(Device& device) {
         device.emulator = std::move(*host);
       }
       path = device.emulator->slave_path();
+    } else if (path == "auto") {
+      auto picked = claim_auto_port(device);
+      if (!picked) {
+        set_state(DeviceState::kLost, picked.error().message);
+        wait_for(backoff);
+        backoff = std::min(backoff * 2, options_.backoff_max_ns);
+        continue;
+      }
+      path = *picked;
     }
     auto transport = open_path(path, device.config.baud);
     if (!transport) {
+      release_port(device, true);
       set_state(DeviceState::kLost, transport.error().message);
       wait_for(backoff);
       backoff = std::min(backoff * 2, options_.backoff_max_ns);
@@ -295,12 +310,42 @@ void DeviceManager::run(Device& device) {
     if (tap_ != nullptr) tap_->command(device.index, lost.command.host_ns, lost.command, lost.streams, "device lost");
     apply(lost);
     device.driver = nullptr;
+    // A port whose handshake failed is not this device: try the other candidates first.
+    release_port(device, !started);
     if (device.stop.load()) break;
     set_state(DeviceState::kLost, started ? std::string("link ended") : started.error().message);
     wait_for(backoff);
     backoff = std::min(backoff * 2, options_.backoff_max_ns);
   }
   set_state(DeviceState::kStopped);
+}
+
+Expected<std::string> DeviceManager::claim_auto_port(Device& device) {
+  const drivers::PortListing listing = drivers::list_ports();
+  std::lock_guard lock(mutex_);
+  std::vector<std::string> candidates = auto_port_candidates(listing, *device.factory, claimed_ports_);
+  std::erase_if(candidates, [&](const std::string& port) { return device.auto_tried.contains(port); });
+  if (candidates.empty() && !device.auto_tried.empty()) {
+    device.auto_tried.clear();  // every candidate failed once: start a new round
+    candidates = auto_port_candidates(listing, *device.factory, claimed_ports_);
+  }
+  if (candidates.empty()) {
+    std::string why = "port auto: no free " + device.config.driver + " port among " +
+                      std::to_string(listing.ports.size()) + " ports found; rescanning";
+    for (const std::string& warning : listing.warnings) why += " (" + warning + ")";
+    return make_error(Errc::kNotFound, why);
+  }
+  device.claimed_port = candidates.front();
+  claimed_ports_.insert(device.claimed_port);
+  return device.claimed_port;
+}
+
+void DeviceManager::release_port(Device& device, bool failed_probe) {
+  if (device.claimed_port.empty()) return;
+  std::lock_guard lock(mutex_);
+  if (failed_probe) device.auto_tried.insert(device.claimed_port);
+  claimed_ports_.erase(device.claimed_port);
+  device.claimed_port.clear();
 }
 
 std::vector<std::string> DeviceManager::post(const StreamFilter& select, core::StreamCommand::Kind kind,

@@ -10,6 +10,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <string_view>
 #include <thread>
@@ -78,6 +79,9 @@ class DeviceManager {
  private:
   struct Device;
   void run(Device& device);
+  // port = "auto" (port_resolver.hpp): rescan and claim a candidate no other device holds.
+  Expected<std::string> claim_auto_port(Device& device);
+  void release_port(Device& device, bool failed_probe);
   std::vector<std::string> post(const StreamFilter& select, core::StreamCommand::Kind kind, std::uint32_t id,
                                 const std::string& label);
 
@@ -88,6 +92,7 @@ class DeviceManager {
   DeviceManagerOptions options_;
   mutable std::mutex mutex_;
   std::vector<std::unique_ptr<Device>> devices_;
+  std::set<std::string> claimed_ports_;  // port = "auto": ports some device holds
   std::atomic<bool> stop_{false};
 };
 

@@ -38,6 +38,7 @@ bool shimmer3_claims_usb(std::uint16_t /*vid*/, std::uint16_t /*pid*/) {
 extern const DriverFactory kShimmer3Factory;
 const DriverFactory kShimmer3Factory = {
     "shimmer3", &make_shimmer3_session, &make_shimmer3_driver, &make_shimmer3_emulator, &shimmer3_claims_usb,
+    true,
 };
 
 }  // namespace gaitd::drivers
