@@ -15,6 +15,11 @@ elseif(GAITD_SANITIZE STREQUAL "thread")
 elseif(NOT GAITD_SANITIZE STREQUAL "")
   message(FATAL_ERROR "GAITD_SANITIZE must be empty, address or thread (got '${GAITD_SANITIZE}')")
 endif()
+if(GAITD_BUILD_FUZZ)
+  # Coverage instrumentation for all project code, so libFuzzer sees the branches of the libraries it
+  # drives; only the fuzz executables link the fuzzer runtime (tests/fuzz).
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 configure_file(${PROJECT_SOURCE_DIR}/cmake/version.hpp.in ${PROJECT_BINARY_DIR}/generated/gaitd_version.hpp @ONLY)
 
@@ -29,6 +34,18 @@ function(gaitd_test name)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT} SKIP_RETURN_CODE 77
                        ENVIRONMENT "GAITD_SOURCE_DIR=${PROJECT_SOURCE_DIR};GAITD_BINARY_DIR=${PROJECT_BINARY_DIR}")
+  # The `concurrency_tests` target builds only what `ctest -L concurrency` runs (CI's TSan step).
+  if("concurrency" IN_LIST T_LABELS)
+    set_property(GLOBAL APPEND PROPERTY GAITD_CONCURRENCY_TESTS ${name})
+  endif()
+endfunction()
+
+# Called once after every test folder is added: the aggregate targets CI builds.
+function(gaitd_aggregate_targets)
+  get_property(tests GLOBAL PROPERTY GAITD_CONCURRENCY_TESTS)
+  # The process and system tests run the real binaries.
+  add_custom_target(concurrency_tests)
+  add_dependencies(concurrency_tests gaitd gaitctl ${tests})
 endfunction()
 
 # Adds every immediate subdirectory that has a CMakeLists.txt, so areas register themselves

@@ -3,12 +3,14 @@
 # `fuzz_regressions` test in every build (the same entry points are linked into a GoogleTest driver).
 file(GLOB fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
 if(GAITD_BUILD_FUZZ)
+  add_custom_target(fuzzers)  # what scripts/fuzz builds
   foreach(src ${fuzz_sources})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
     target_link_libraries(${name} PRIVATE gaitd_warnings gaitd_core gaitd_drivers gaitd_proto)
+    add_dependencies(fuzzers ${name})
   endforeach()
 endif()
 
