@@ -27,6 +27,9 @@ Run setup(CLI::App& sub) {
   sub.add_option("--static-duration", o->args.options.static_duration_s,
                  "device seconds of rest per sensor for the static experiment (default 600)")
       ->check(CLI::Range(10.0, 1e6));
+  sub.add_option("--static-recordings", o->args.options.static_recordings,
+                 "independent recordings (each calibrated on its own) the rest is split into (default 10)")
+      ->check(CLI::Range(1, 1000));
   sub.add_option("--output", o->args.output_dir, "write CSV and Markdown tables into DIR");
   sub.add_option("--report", o->args.report_html, "write the self-contained HTML report");
   sub.add_flag("--fit-profiles", o->args.fit, "fit the paper-fit profiles to Table A1 and print the parameters");

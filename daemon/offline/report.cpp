@@ -305,8 +305,8 @@ std::string render_reproduction_report(const Reproduction& r, const PaperTables&
           "WR at 512 Hz) → real drivers in simulated time → calibration (TRIAD) → segmentation → estimators. Profile "
           "<code>"
        << xml_escape(r.options.profile) << "</code>, seed " << r.options.seed << ", " << r.options.repetitions
-       << " strokes per experiment and sensor, " << fmt(r.options.static_duration_s) << " s static recordings; "
-       << fmt(r.wall_seconds, 3)
+       << " strokes per experiment and sensor, " << fmt(r.options.static_duration_s) << " s of rest per sensor in "
+       << r.options.static_recordings << " static recordings; " << fmt(r.wall_seconds, 3)
        << " s wall time. RMS is the ordinary root mean square (the paper's Eq. 3 has a "
           "misplaced 1/M). Reading guide: docs/REPORT.md.</p>\n";
   if (!r.statics.empty()) {

@@ -304,16 +304,35 @@ Expected<void> run_static(const ReproduceOptions& options, Reproduction& result,
     c.ofi.fc = c.ofi.cap_factor / w;
     configs.push_back(c);
   }
+  // The rest is split into independent recordings, each with its own power-up and orientation
+  // calibration: the calibration's residual bias is frozen for a whole recording, so one recording's
+  // CMS at long windows is a single draw of it, while the profile fit and the model are expectations.
+  const std::size_t recordings = std::max<std::size_t>(1, options.static_recordings);
   core::sim::StaticLayout layout;
-  layout.duration_s = options.static_duration_s;
+  layout.duration_s = options.static_duration_s / static_cast<double>(recordings);
   for (const auto& [family, sensors] : devices_for(options.sensors)) {
-    if (progress) progress("static: " + family->driver + " (" + std::to_string(options.static_duration_s) + " s)");
+    if (progress)
+      progress("static: " + family->driver + " (" + std::to_string(recordings) + " × " +
+               std::to_string(layout.duration_s) + " s)");
     std::map<std::string, std::vector<Collected>> out;
     const std::string emu_profile = options.profile == "datasheet" ? "noise" : options.profile;
-    if (auto ok = run_device(*family, sensors, "static", mix_seed(options.seed, 0, family == &kSensors[0] ? 0 : 1),
-                             emu_profile, configs, false, options.static_duration_s, out);
-        !ok)
-      return ok;
+    for (std::size_t k = 0; k < recordings; ++k) {
+      std::map<std::string, std::vector<Collected>> one;
+      // Recording 0 keeps the seed a single recording always had.
+      const std::uint64_t seed = mix_seed(options.seed, k == 0 ? 0 : 1000 + k, family == &kSensors[0] ? 0 : 1);
+      if (auto ok = run_device(*family, sensors, "static", seed, emu_profile, configs, false, layout.duration_s, one);
+          !ok)
+        return ok;
+      for (auto& [id, per_config] : one) {
+        auto& into = out[id];
+        into.resize(per_config.size());
+        for (std::size_t w = 0; w < per_config.size(); ++w) {
+          auto& from = per_config[w];
+          into[w].results.insert(into[w].results.end(), from.results.begin(), from.results.end());
+          into[w].calibrations.insert(into[w].calibrations.end(), from.calibrations.begin(), from.calibrations.end());
+        }
+      }
+    }
     for (const auto& id : sensors) {
       auto profile = profile_for(id, options.profile);
       if (!profile) return profile.error();
@@ -756,8 +775,10 @@ Expected<Reproduction> reproduce_paper(const ReproduceOptions& options, const Pr
 std::string markdown_tables(const Reproduction& r, const PaperTables& paper) {
   std::ostringstream md;
   md << "## Static errors (Table A1 analogue), RMS of the final displacement, mm\n\n"
-     << "Profile `" << r.options.profile << "`, " << r.options.static_duration_s
-     << " s of rest per device, fixed windows. *ours / paper (ratio)*; *model* = the analytic noise model.\n\n"
+     << "Profile `" << r.options.profile << "`, " << r.options.static_duration_s << " s of rest per device in "
+     << r.options.static_recordings
+     << " independently calibrated recordings, fixed windows. *ours / paper (ratio)*; *model* = the analytic noise "
+        "model.\n\n"
      << "| sensor | τ (s) | windows |";
   for (Method m : kPaperMethods) md << ' ' << core::method_name(m) << " |";
   md << " CMS model | MSI model |\n|---|---|---|";

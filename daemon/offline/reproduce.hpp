@@ -70,7 +70,8 @@ struct ReproduceOptions {
   std::vector<std::string> sensors = {"xs", "ls", "wr"};
   std::vector<int> experiments = {1, 2, 3, 4, 5, 6, 7, 8};
   std::vector<double> windows_s = {0.1, 0.2, 0.4, 0.8, 1.6, 2.0, 3.0, 4.0};
-  double static_duration_s = 600.0;  // device time of each static recording
+  double static_duration_s = 600.0;  // device time of rest per sensor, in all
+  std::size_t static_recordings = 10;  // independent recordings it is split into (own calibration each)
   bool run_static = true;
   bool run_motion = true;
   std::size_t traces_per_cell = 3;  // segments per (sensor, experiment) kept with profiles (Figure 7)

@@ -1,8 +1,9 @@
 // CI check of the reproduction (brief item 5): reduced repetitions, fixed seed, the full stack
 // (emulators → drivers in simulated time → StreamPipeline), asserting the seed paper's qualitative
-// findings rather than its exact numbers.
+// findings rather than its exact numbers. 40 strokes per cell (of the command's 50): enough that the
+// standard error of a cell's mean resolves the 45–50 % LRI band; the whole run takes a few seconds.
+#include <cmath>
 #include <gtest/gtest.h>
-
 #include <iostream>
 
 #include "daemon/offline/reproduce.hpp"
@@ -34,9 +35,10 @@ class ReproducePaper : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     ReproduceOptions options;
-    options.repetitions = 8;
+    options.repetitions = 40;
     options.seed = 20181215;
     options.static_duration_s = 240.0;
+    options.static_recordings = 8;  // 30 s each: 7 windows of 4 s, 8 draws of the calibration bias
     options.windows_s = {0.4, 1.6, 4.0};
     auto r = reproduce_paper(options);
     if (!r) {
@@ -65,19 +67,24 @@ TEST_F(ReproducePaper, EveryStrokeIsSegmentedOnce) {
 }
 
 TEST_F(ReproducePaper, LriErrsByFortyFiveToFiftyPercent) {
-  if (profile_missing())
-    GTEST_SKIP() << "the emulators ignore EmulatorConfig::profile: " << result_->notes.front();
+  if (profile_missing()) GTEST_SKIP() << "the emulators ignore EmulatorConfig::profile: " << result_->notes.front();
   for (const auto& c : result_->motion) {
     if (c.saturated > 0) continue;  // LS in Experiments 7–8
-    const double relative = -c.methods[slot(Method::kLri)].mean / c.distance_m;
-    EXPECT_GE(relative, 0.45) << c.sensor << " exp " << c.experiment;
-    EXPECT_LE(relative, 0.50) << c.sensor << " exp " << c.experiment;
+    // LRI's error is −D/2 for a time-symmetric stroke (slightly less for the sharper pulses), so the
+    // band's upper edge is the expected value itself: with 8 strokes the sample mean scatters by its
+    // standard error around it (2–3 % of D on LS/WR). The band must lie within 3 standard errors of
+    // the measured mean (the core paper test checks the plain band on ≥ 50 strokes per cell).
+    const auto& lri = c.methods[slot(Method::kLri)];
+    const double relative = -lri.mean / c.distance_m;
+    const double se = lri.n > 1 ? lri.sd / std::sqrt(static_cast<double>(lri.n - 1)) / c.distance_m : 0.0;
+    EXPECT_GE(relative + 3 * se, 0.45) << c.sensor << " exp " << c.experiment << " (SE " << se << ")";
+    EXPECT_LE(relative - 3 * se, 0.50) << c.sensor << " exp " << c.experiment << " (SE " << se << ")";
+    EXPECT_LT(3 * se, 0.10) << "too few strokes to test the band: " << c.sensor << " exp " << c.experiment;
   }
 }
 
 TEST_F(ReproducePaper, MainMethodsWithinFourAndAHalfPercentAtOnePointSevenSeconds) {
-  if (profile_missing())
-    GTEST_SKIP() << "the emulators ignore EmulatorConfig::profile: " << result_->notes.front();
+  if (profile_missing()) GTEST_SKIP() << "the emulators ignore EmulatorConfig::profile: " << result_->notes.front();
   for (int experiment : {2, 6})
     for (const char* sensor : {"xs", "ls", "wr"}) {
       const auto* c = cell(*result_, sensor, experiment);
@@ -89,8 +96,7 @@ TEST_F(ReproducePaper, MainMethodsWithinFourAndAHalfPercentAtOnePointSevenSecond
 }
 
 TEST_F(ReproducePaper, StaticMsiAndOfiBelowAThirdOfCmsAtFourSeconds) {
-  if (profile_missing())
-    GTEST_SKIP() << "the emulators ignore EmulatorConfig::profile: " << result_->notes.front();
+  if (profile_missing()) GTEST_SKIP() << "the emulators ignore EmulatorConfig::profile: " << result_->notes.front();
   for (const char* sensor : {"xs", "ls", "wr"}) {
     const auto* c = static_cell(*result_, sensor, 4.0);
     ASSERT_NE(c, nullptr);
