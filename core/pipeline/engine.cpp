@@ -92,10 +92,11 @@ void PipelineEngine::stop() {
 }
 
 void PipelineEngine::wake() {
-  // Dekker-style handshake with run(): the producer's push is ordered before its read of sleeping_,
-  // the consumer's write of sleeping_ before its re-check of the rings, so one of them sees the other.
-  std::atomic_thread_fence(std::memory_order_seq_cst);
-  if (sleeping_.load(std::memory_order_relaxed)) {
+  // Handshake with run() through read-modify-writes of sleeping_ (not fences: ThreadSanitizer does
+  // not model them). RMWs of one atomic are totally ordered and each reads the latest value: if this
+  // one follows the consumer's exchange it reads 1 and wakes it; if it precedes, the consumer's
+  // exchange reads from it (release → acquire), so the push above is visible to its re-check.
+  if (sleeping_.fetch_add(0, std::memory_order_acq_rel) != 0) {
     work_seq_.fetch_add(1, std::memory_order_release);
     work_seq_.notify_one();
   }
@@ -197,15 +198,14 @@ void PipelineEngine::run() {
     if (drain_once()) continue;
     if (stop_.load()) break;
     const std::uint32_t seq = work_seq_.load(std::memory_order_acquire);
-    sleeping_.store(true, std::memory_order_relaxed);
-    std::atomic_thread_fence(std::memory_order_seq_cst);
+    sleeping_.exchange(1, std::memory_order_acq_rel);  // see wake()
     bool work = control_pending_.load(std::memory_order_relaxed) || stop_.load();
     for (Slot* slot : active_) work = work || slot->input->ring_.read_available() > 0;
     if (!work) {
       work_seq_.wait(seq, std::memory_order_acquire);
       wakeups_.fetch_add(1, std::memory_order_relaxed);
     }
-    sleeping_.store(false, std::memory_order_relaxed);
+    sleeping_.store(0, std::memory_order_relaxed);
   }
   // Final drain so nothing queued before stop() is lost.
   if (control_pending_.load()) apply_controls();

@@ -102,7 +102,7 @@ class PipelineEngine {
   std::atomic<bool> control_pending_{false};
 
   std::atomic<std::uint32_t> work_seq_{0};
-  std::atomic<bool> sleeping_{false};
+  std::atomic<std::uint32_t> sleeping_{0};  // 1 while run() may wait (wake())
   std::atomic<bool> stop_{false};
   std::thread thread_;
 
