@@ -9,25 +9,12 @@
 #include <thread>
 
 #include "core/pipeline/engine.hpp"
+#include "tests/support/counting_new.hpp"
 #include "tests/unit/core/pipeline/pipeline_fixture.hpp"
 
 using namespace gaitd;
 using namespace gaitd::core;
 
-namespace {
-std::atomic<std::uint64_t> g_allocations{0};
-}
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
 
 namespace {
 
@@ -87,9 +74,9 @@ TEST(PipelineEngine, NoHeapAllocationPerSampleFromRingToConsumer) {
   results.reserve(1024);
   run_period(engine, **input, samples, 0, half, results);
   const std::size_t segments_before = results.size();
-  const auto before = g_allocations.load();
+  const auto before = test::allocation_count();
   const std::size_t events = run_period(engine, **input, samples, half, samples.size(), results);
-  const auto after = g_allocations.load();
+  const auto after = test::allocation_count();
   engine.stop();
   ASSERT_EQ(engine.stream_counters((*input)->id()).samples, samples.size()) << "the engine did not finish";
   EXPECT_EQ(results.size(), 3u) << "one segment per period";

@@ -6,22 +6,12 @@
 #include <new>
 
 #include "core/pipeline/stream_pipeline.hpp"
+#include "tests/support/counting_new.hpp"
 #include "tests/unit/core/pipeline/pipeline_fixture.hpp"
 
 using namespace gaitd;
 using namespace gaitd::core;
 
-// Counting allocator: proves the per-sample path allocates nothing in steady state.
-namespace {
-std::atomic<std::uint64_t> g_allocations{0};
-}
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace {
 struct Collect final : EventSink {
@@ -107,9 +97,9 @@ TEST(StreamPipeline, NoHeapAllocationPerSampleInSteadyState) {
   const std::size_t half = samples.size() / 2;
   for (std::size_t i = 0; i < half; ++i) pipeline->process_sample(samples[i], sink);
   const std::size_t segments_before = sink.results.size();
-  const auto before = g_allocations.load();
+  const auto before = test::allocation_count();
   for (std::size_t i = half; i < samples.size(); ++i) pipeline->process_sample(samples[i], sink);
-  const auto after = g_allocations.load();
+  const auto after = test::allocation_count();
   EXPECT_GT(sink.results.size(), segments_before) << "the second period must close segments too";
   EXPECT_EQ(after - before, 0u) << "allocations while processing " << samples.size() - half << " samples";
 }

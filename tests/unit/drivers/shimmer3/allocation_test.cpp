@@ -5,8 +5,7 @@
 
 #include "drivers/shimmer3/session.hpp"
 #include "test_support.hpp"
-
-std::size_t shimmer3_test_allocation_count();
+#include "tests/support/counting_new.hpp"
 
 namespace gaitd::drivers::shimmer3 {
 namespace {
@@ -50,11 +49,11 @@ void expect_no_allocation(Shimmer3Session& session, CountingSink& sink, int crc,
   session.on_bytes_in(warm, 0);
   const auto bytes = traffic(1000 + 64 * 200, 5000, crc, damage);
   const std::uint64_t samples = sink.samples;
-  const std::size_t before = shimmer3_test_allocation_count();
+  const std::size_t before = gaitd::test::allocation_count();
   for (std::size_t pos = 0; pos < bytes.size(); pos += 997)
     session.on_bytes_in(std::span<const std::uint8_t>(bytes).subspan(pos, std::min<std::size_t>(997, bytes.size() - pos)),
                         0);
-  const std::size_t allocations = shimmer3_test_allocation_count() - before;
+  const std::size_t allocations = gaitd::test::allocation_count() - before;
   EXPECT_GT(sink.samples - samples, 9000u);
   EXPECT_EQ(allocations, 0u) << "heap allocations while decoding " << (sink.samples - samples) << " samples";
 }

@@ -17,5 +17,5 @@ gaitd_test(test_xsens_golden
 # Its own executable: it replaces the global operator new to count allocations.
 gaitd_test(test_xsens_no_alloc
   SOURCES test_no_alloc.cpp
-  LIBS gaitd_drivers
+  LIBS gaitd_drivers gaitd_test_counting_new
   LABELS unit)

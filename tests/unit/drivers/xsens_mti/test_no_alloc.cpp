@@ -1,28 +1,10 @@
 // The decode hot path makes no heap allocation per sample in steady state (DESIGN.md §2): this
 // executable counts every operator new while a warmed-up session decodes MTData2 and MTData.
-#include <atomic>
-#include <cstdlib>
 #include <gtest/gtest.h>
-#include <new>
 
 #include "drivers/xsens_mti/session.hpp"
+#include "tests/support/counting_new.hpp"
 #include "xsens_test_util.hpp"
-
-namespace {
-std::atomic<std::uint64_t> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
 
 namespace gaitd::drivers::xsens {
 namespace {
@@ -37,10 +19,10 @@ class NullSink final : public SessionSink {
 };
 
 std::uint64_t allocations_while(XsensSession& session, const Bytes& bytes) {
-  const std::uint64_t before = g_allocations.load();
+  const std::uint64_t before = gaitd::test::allocation_count();
   for (std::size_t i = 0; i < bytes.size(); i += 977)  // odd read sizes: frames straddle reads
     session.on_bytes_in(std::span(bytes).subspan(i, std::min<std::size_t>(977, bytes.size() - i)), 0);
-  return g_allocations.load() - before;
+  return gaitd::test::allocation_count() - before;
 }
 
 TEST(XsensHotPath, Mtdata2DecodeDoesNotAllocate) {
