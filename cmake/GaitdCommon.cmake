@@ -10,7 +10,10 @@ if(GAITD_SANITIZE STREQUAL "address")
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 elseif(GAITD_SANITIZE STREQUAL "thread")
-  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  # -Wno-tsan: GCC warns that TSan does not model atomic_thread_fence, which Boost.Asio's handler
+  # invocation uses (std_fenced_block); its scheduler orders handlers with mutexes as well. gaitd's
+  # own code uses no fences (core/pipeline/engine.cpp).
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -Wno-tsan)
   add_link_options(-fsanitize=thread)
 elseif(NOT GAITD_SANITIZE STREQUAL "")
   message(FATAL_ERROR "GAITD_SANITIZE must be empty, address or thread (got '${GAITD_SANITIZE}')")
