@@ -1,5 +1,6 @@
 #include "core/estimate/estimators.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -41,6 +42,12 @@ Expected<void> validate(Method method, std::size_t n, const EstimatorParams& par
     std::snprintf(text, sizeof text, "estimate: rest_window must be in [1, N = %zu] (got %zu)", n, params.rest_window);
     return invalid(text);
   }
+  constexpr std::size_t kMaxContext = std::size_t{1} << 24;
+  if (params.rest_context.before > kMaxContext || params.rest_context.after > kMaxContext) {
+    std::snprintf(text, sizeof text, "estimate: rest_context may hold at most %zu samples each side (got %zu, %zu)",
+                  kMaxContext, params.rest_context.before, params.rest_context.after);
+    return invalid(text);
+  }
   if (method == Method::kOfi) {
     if (!std::isfinite(params.ofi_fc) || !(params.ofi_fc > 0.0) || !(params.ofi_fc < 0.5 * params.fs)) {
       std::snprintf(text, sizeof text, "estimate: ofi_fc must be in (0, fs/2 = %.9g) Hz (got %.9g Hz)", 0.5 * params.fs,
@@ -54,6 +61,13 @@ Expected<void> validate(Method method, std::size_t n, const EstimatorParams& par
     if (std::isnan(params.ofi_close) || !(params.ofi_close >= 0.0)) {
       std::snprintf(text, sizeof text, "estimate: ofi_close must be ≥ 0 (got %.9g)", params.ofi_close);
       return invalid(text);
+    }
+    for (int l = 0; l < 3; ++l) {
+      if (!(params.ofi_allowance[l] >= 0.0)) {  // also refuses NaN
+        std::snprintf(text, sizeof text, "estimate: ofi_allowance must be ≥ 0 on every axis (axis %d: %.9g m/s)", l,
+                      params.ofi_allowance[l]);
+        return invalid(text);
+      }
     }
   }
   return {};
@@ -151,29 +165,42 @@ Lanes run_msi(const Segment& s) {
       [](std::size_t, std::size_t, double v) { return v; });
 }
 
-Lanes rest_mean_head(const Segment& s, std::size_t rest) {
-  Lanes m{};
+// The means of the two rest windows (detail::RestWindows): the segment's first and last `rest`
+// samples, each pooled with the rest context on its side.
+struct RestLevels {
+  Lanes start{}, end{};
+};
+
+RestLevels rest_levels(const Segment& s, std::size_t rest, const RestContext& context) {
+  RestLevels m;
   for (std::size_t k = 0; k < rest; ++k)
-    for (std::size_t l = 0; l < kLanes; ++l) m[l] += s.at(k, l);
-  for (double& x : m) x /= static_cast<double>(rest);
-  return m;
-}
-
-Lanes rest_mean_tail(const Segment& s, std::size_t rest) {
-  Lanes m{};
+    for (std::size_t l = 0; l < kLanes; ++l) m.start[l] += s.at(k, l);
   for (std::size_t k = s.n - rest; k < s.n; ++k)
-    for (std::size_t l = 0; l < kLanes; ++l) m[l] += s.at(k, l);
-  for (double& x : m) x /= static_cast<double>(rest);
+    for (std::size_t l = 0; l < kLanes; ++l) m.end[l] += s.at(k, l);
+  const auto p = static_cast<double>(context.before), q = static_cast<double>(context.after);
+  for (std::size_t l = 0; l < kLanes; ++l) {
+    const auto i = static_cast<Eigen::Index>(l);
+    // A mean times its count: the sum of the context samples, without the samples themselves.
+    if (context.before > 0) m.start[l] += p * context.before_mean[i];
+    if (context.after > 0) m.end[l] += q * context.after_mean[i];
+    m.start[l] /= static_cast<double>(rest) + p;
+    m.end[l] /= static_cast<double>(rest) + q;
+  }
   return m;
 }
 
-// DDI: remove the linear acceleration drift between the two rest-window means, integrate, then
-// remove the velocity drift v_e·t/T with v_e the mean velocity over the final rest window.
+// DDI: remove the linear acceleration drift through the two rest-window means (placed at the
+// windows' centres), integrate, then remove the velocity drift v_e·t/T with v_e the mean velocity
+// over the segment's final rest window.
 template <bool kProfile>
-Lanes run_ddi(const Segment& s, std::size_t rest, double* v_buf) {
-  const Lanes a_s = rest_mean_head(s, rest);
-  const Lanes a_e = rest_mean_tail(s, rest);
-  auto corrected = [&](std::size_t k, std::size_t l) { return s.at(k, l) - (a_s[l] + (a_e[l] - a_s[l]) * s.ramp(k)); };
+Lanes run_ddi(const Segment& s, std::size_t rest, const RestContext& context, double* v_buf) {
+  const RestLevels levels = rest_levels(s, rest, context);
+  const Lanes& a_s = levels.start;
+  const Lanes& a_e = levels.end;
+  const detail::RestWindows windows = detail::rest_windows(s.n, rest, context);
+  auto corrected = [&](std::size_t k, std::size_t l) {
+    return s.at(k, l) - (a_s[l] + (a_e[l] - a_s[l]) * windows.ramp(k));
+  };
   for (std::size_t l = 0; l < kLanes; ++l) v_buf[l] = 0.0;
   scan::trapezoid<kLanes>(s.n, s.h, corrected,
                           [&](std::size_t k, std::size_t l, double v) { v_buf[k * kLanes + l] = v; });
@@ -203,9 +230,9 @@ Lanes run_ofi(const Segment& s, const EstimatorParams& p, EstimatorWorkspace& ws
   double* af = buf.lanes_a;
   double* v = buf.lanes_b;
   const std::size_t n = s.n;
+  const RestLevels levels = rest_levels(s, p.rest_window, p.rest_context);
   rest_padded_filtfilt<kLanes>(
-      ws.ofi_filter_, n, rest_mean_head(s, p.rest_window), rest_mean_tail(s, p.rest_window),
-      [&](std::size_t k, std::size_t l) { return s.at(k, l); }, af);
+      ws.ofi_filter_, n, levels.start, levels.end, [&](std::size_t k, std::size_t l) { return s.at(k, l); }, af);
 
   // Direct integration vd = S(af) from vd[0] = 0, with max |vd| for the closure test.
   Lanes peak{};
@@ -216,9 +243,12 @@ Lanes run_ofi(const Segment& s, const EstimatorParams& p, EstimatorWorkspace& ws
         v[k * kLanes + l] = x;
         peak[l] = std::max(peak[l], std::abs(x));
       });
+  // Closure test: the velocity returned to its initial value within the tolerance or within its
+  // own noise (METHODS.md OFI step 3).
   bool any = false;
   for (std::size_t l = 0; l < kLanes; ++l) {
-    blended[l] = std::abs(vd_end[l]) <= p.ofi_close * peak[l];
+    const double allowance = p.ofi_allowance[static_cast<Eigen::Index>(l)];
+    blended[l] = std::abs(vd_end[l]) <= std::max(p.ofi_close * peak[l], allowance);
     any = any || blended[l];
   }
 
@@ -265,7 +295,7 @@ Lanes run(Method method, const Segment& s, const EstimatorParams& p, EstimatorWo
     case Method::kMsi:
       return run_msi<kProfile>(s);
     case Method::kDdi:
-      return run_ddi<kProfile>(s, p.rest_window, detail::view(ws).lanes_a);
+      return run_ddi<kProfile>(s, p.rest_window, p.rest_context, detail::view(ws).lanes_a);
     case Method::kOfi:
       return run_ofi<kProfile>(s, p, ws, blended);
   }
@@ -281,6 +311,10 @@ bool all_finite(std::span<const Vec3> acc) {
 }
 
 }  // namespace
+
+std::size_t weight_count(std::size_t n, const EstimatorParams& params) {
+  return params.rest_context.before + n + params.rest_context.after;
+}
 
 Expected<EstimateResult> estimate(Method method, std::span<const Vec3> acc, const EstimatorParams& params,
                                   EstimatorWorkspace& workspace, std::span<Vec3> profile) {
@@ -303,7 +337,10 @@ Expected<EstimateResult> estimate(Method method, std::span<const Vec3> acc, cons
 
   EstimateResult result;
   constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
-  if (!all_finite(acc)) {
+  const RestContext& context = params.rest_context;
+  const bool context_finite = (context.before == 0 || context.before_mean.allFinite()) &&
+                              (context.after == 0 || context.after_mean.allFinite());
+  if (!context_finite || !all_finite(acc)) {
     result.finite = false;
     result.displacement = Vec3::Constant(kNan);
     for (Vec3& d : profile) d = Vec3::Constant(kNan);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/estimate/method.hpp"
+#include "core/estimate/rest_context.hpp"
 #include "core/expected.hpp"
 #include "core/numeric/rest_padded_filter.hpp"
 #include "core/types.hpp"
@@ -15,16 +16,22 @@ namespace gaitd::core {
 
 struct EstimatorParams {
   double fs = 0.0;              // Hz
-  std::size_t rest_window = 1;  // n: samples averaged at each end (DDI; OFI padding level), ≥ 1
-  double ofi_fc = 0.05;         // Hz, OFI high-pass cut-off (from the calibration search)
-  double ofi_close = 0.1;       // blend when |vd(T)| ≤ close·max|vd|
-  double ofi_beta = 0.1;        // arctangent blend steepness
+  std::size_t rest_window = 1;  // n: samples of the segment averaged at each end (DDI; OFI padding level), ≥ 1
+  // Rest outside the segment that extends the two windows: the start window is rest_context.before
+  // samples plus the first n, the end window the last n plus rest_context.after samples.
+  RestContext rest_context{};
+  double ofi_fc = 0.05;    // Hz, OFI high-pass cut-off (from the calibration search)
+  double ofi_close = 0.1;  // blend when |vd(T)| ≤ max(close·max|vd|, allowance)
+  double ofi_beta = 0.1;   // arctangent blend steepness
+  // OFI, per axis (m/s): the noise allowance of the closure test, 3·σv(T) of the direct-branch
+  // velocity (ofi_closure_allowance() in noise.hpp). 0: the tolerance alone decides.
+  Vec3 ofi_allowance = Vec3::Zero();
 };
 
 struct EstimateResult {
-  Vec3 displacement = Vec3::Zero();        // D per axis, m
-  std::array<bool, 3> ofi_blended{};       // OFI: blend branch taken, per axis
-  bool finite = true;                      // false: input or output not finite (never publish)
+  Vec3 displacement = Vec3::Zero();   // D per axis, m
+  std::array<bool, 3> ofi_blended{};  // OFI: blend branch taken, per axis
+  bool finite = true;                 // false: input or output not finite (never publish)
 };
 
 // Scratch memory for all methods, sized for the longest segment. Reused across calls.
@@ -44,8 +51,13 @@ class EstimatorWorkspace {
   double blend_beta_ = 0.0;
 };
 
+// The samples an estimate depends on, hence the length of its noise weights (noise.hpp):
+// rest_context.before + N + rest_context.after.
+std::size_t weight_count(std::size_t n, const EstimatorParams& params);
+
 // Errors: kInvalidArgument for N < 2, fs ≤ 0, rest_window < 1 or > N, N > workspace capacity,
-// or OFI fc outside (0, fs/2). Non-finite inputs give a result with finite = false.
+// or OFI fc outside (0, fs/2), an OFI allowance < 0 or NaN. Non-finite inputs (or rest-context
+// means) give a result with finite = false.
 // If profile is non-empty (size N), it receives the displacement profile d[k] per axis.
 Expected<EstimateResult> estimate(Method method, std::span<const Vec3> acc, const EstimatorParams& params,
                                   EstimatorWorkspace& workspace, std::span<Vec3> profile = {});

@@ -15,6 +15,20 @@ namespace gaitd::core {
 Expected<void> method_weights(Method method, std::size_t n, const EstimatorParams& params, bool ofi_blended,
                               std::span<double> c);
 
+// The σ multiple of OFI's closure tests (METHODS.md OFI steps 2 and 3): a velocity "closes" when it
+// returns to its initial value within the tolerance or within 3·σv(T) of its own noise.
+inline constexpr double kOfiClosureSigmas = 3.0;
+
+// The weights of OFI's direct-branch end velocity vd(T) = S(HP(a))[N−1] (one axis; the same
+// samples as method_weights), for its predicted noise σv(T).
+Expected<void> ofi_end_velocity_weights(std::size_t n, const EstimatorParams& params, std::span<double> c);
+
+// OFI's closure allowance per global axis (EstimatorParams::ofi_allowance): kOfiClosureSigmas·σv(T)
+// with c the weights of vd(T), for sensor-axis noise (σ, φ) seen through the sensor→global rotation
+// (global axis l mixes the sensor axes with row l of `rotation`). An axis whose noise cannot be
+// predicted (σ < 0 or NaN, |φ| ≥ 1) gets 0.
+Vec3 ofi_closure_allowance(std::span<const double> c, const Mat3& rotation, const Vec3& sigma, const Vec3& phi);
+
 // sqrt(cᵀRc) for r[j] = σ²·φ^|j|, in O(N). NaN for σ < 0, a non-finite σ or |φ| ≥ 1.
 double predicted_noise(std::span<const double> c, double sigma, double phi);
 
@@ -33,9 +47,12 @@ class NoiseWeightCache {
   NoiseWeightCache& operator=(NoiseWeightCache&&) noexcept;
   Expected<std::span<const double>> weights(Method method, std::size_t n, const EstimatorParams& params,
                                             bool ofi_blended);
+  // ofi_end_velocity_weights(), cached the same way.
+  Expected<std::span<const double>> ofi_end_velocity(std::size_t n, const EstimatorParams& params);
 
  private:
   struct Entry;
+  Expected<std::span<const double>> lookup(const Entry& key, const EstimatorParams& params);
   std::vector<Entry> entries_;
   std::vector<double> scratch_;  // adjoint work space, grown to the longest N seen
   std::size_t max_entries_;

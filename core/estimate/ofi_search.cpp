@@ -17,7 +17,7 @@ Error invalid(const char* text) {
 }
 
 Expected<void> validate_search(std::span<const Vec3> acc, double fs, std::size_t rest_window, const OfiConfig& cfg,
-                               double sigma, double phi, const EstimatorWorkspace& ws) {
+                               double sigma, double phi, const EstimatorWorkspace& ws, const RestContext& context) {
   char text[200];
   const std::size_t n = acc.size();
   if (n < 3) {
@@ -52,6 +52,11 @@ Expected<void> validate_search(std::span<const Vec3> acc, double fs, std::size_t
                   phi);
     return invalid(text);
   }
+  constexpr std::size_t kMaxContext = std::size_t{1} << 24;
+  if (context.before > kMaxContext || context.after > kMaxContext ||
+      (context.before > 0 && !context.before_mean.allFinite()) ||
+      (context.after > 0 && !context.after_mean.allFinite()))
+    return invalid("ofi_search: the rest context needs finite means and at most 2^24 samples each side");
   for (std::size_t k = 0; k < n; ++k) {
     if (!acc[k].allFinite()) {
       std::snprintf(text, sizeof text, "ofi_search: calibration sample %zu is not finite", k);
@@ -64,8 +69,9 @@ Expected<void> validate_search(std::span<const Vec3> acc, double fs, std::size_t
 }  // namespace
 
 Expected<OfiSearchResult> ofi_search(std::span<const Vec3> acc, double fs, Axis axis, std::size_t rest_window,
-                                     const OfiConfig& config, double sigma, double phi, EstimatorWorkspace& workspace) {
-  if (auto ok = validate_search(acc, fs, rest_window, config, sigma, phi, workspace); !ok) return ok.error();
+                                     const OfiConfig& config, double sigma, double phi, EstimatorWorkspace& workspace,
+                                     const RestContext& context) {
+  if (auto ok = validate_search(acc, fs, rest_window, config, sigma, phi, workspace, context); !ok) return ok.error();
   const std::size_t n = acc.size();
   const auto ax = static_cast<Eigen::Index>(axis);
   const double h = 1.0 / fs;
@@ -85,11 +91,16 @@ Expected<OfiSearchResult> ofi_search(std::span<const Vec3> acc, double fs, Axis 
       n, h, [n](std::size_t k) { return k == n - 1 ? 1.0 : 0.0; },
       [&](std::size_t m, double x) { g_velocity[m] += x; });
 
+  // The padding levels: the two rest-window means, each pooled with the rest context on its side
+  // (as estimate() does).
+  const detail::RestWindows windows = detail::rest_windows(n, rest_window, context);
   std::array<double, 1> m_s{}, m_e{};
   for (std::size_t k = 0; k < rest_window; ++k) m_s[0] += acc[k][ax];
   for (std::size_t k = n - rest_window; k < n; ++k) m_e[0] += acc[k][ax];
-  m_s[0] /= static_cast<double>(rest_window);
-  m_e[0] /= static_cast<double>(rest_window);
+  if (context.before > 0) m_s[0] += static_cast<double>(context.before) * context.before_mean[ax];
+  if (context.after > 0) m_e[0] += static_cast<double>(context.after) * context.after_mean[ax];
+  m_s[0] /= static_cast<double>(windows.start_count);
+  m_e[0] /= static_cast<double>(windows.end_count);
 
   // Does the filtered, Simpson-integrated velocity close: |v(T)| ≤ max(tol·max|v|, 3·σv(T))?
   auto closes = [&](double fc) -> Expected<bool> {
@@ -102,9 +113,20 @@ Expected<OfiSearchResult> ofi_search(std::span<const Vec3> acc, double fs, Axis 
         n, h, [&](std::size_t k, std::size_t) { return af[k]; },
         [&](std::size_t, std::size_t, double v) { peak = std::max(peak, std::abs(v)); })[0];
     std::copy(g_velocity.begin(), g_velocity.end(), c_velocity.begin());
-    rest_padded_filtfilt_adjoint(f, rest_window, c_velocity);
-    const double sigma_end = predicted_noise(c_velocity, sigma, phi);
-    return std::abs(end) <= std::max(config.tol * peak, 3.0 * sigma_end);
+    const PaddingLevelWeights levels = rest_padded_filtfilt_adjoint_levels(f, c_velocity);
+    // The weights of v(T) over every sample it depends on — [u_s × P | segment | u_e × Q], the
+    // levels' weights spread evenly over their windows — without materialising the context.
+    const double u_s = levels.start / static_cast<double>(windows.start_count);
+    const double u_e = levels.end / static_cast<double>(windows.end_count);
+    const std::size_t p = context.before;
+    auto weight = [&](std::size_t i) {
+      if (i < p) return u_s;
+      const std::size_t k = i - p;
+      if (k >= n) return u_e;
+      return c_velocity[k] + (k < rest_window ? u_s : 0.0) + (k >= n - rest_window ? u_e : 0.0);
+    };
+    const double sigma_end = sigma * std::sqrt(detail::quadratic_form(p + n + context.after, weight, phi));
+    return std::abs(end) <= std::max(config.tol * peak, kOfiClosureSigmas * sigma_end);
   };
 
   // Log-spaced grid fc_i = fc_min·(fc_max/fc_min)^(i/(grid−1)), its ends exactly fc_min and fc_max.

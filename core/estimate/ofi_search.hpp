@@ -14,9 +14,10 @@ struct OfiSearchResult {
 };
 
 // acc: the calibration segment (global frame); axis: the configured axis; sigma/phi: measured rest
-// noise of that axis component (for σv(T)); rest_window: the DDI/OFI rest window n.
+// noise of that axis component (for σv(T)); rest_window: the DDI/OFI rest window n; context: the
+// rest outside the segment that extends the windows (EstimatorParams::rest_context).
 Expected<OfiSearchResult> ofi_search(std::span<const Vec3> acc, double fs, Axis axis, std::size_t rest_window,
-                                     const OfiConfig& config, double sigma, double phi,
-                                     EstimatorWorkspace& workspace);
+                                     const OfiConfig& config, double sigma, double phi, EstimatorWorkspace& workspace,
+                                     const RestContext& context = {});
 
 }  // namespace gaitd::core

@@ -88,9 +88,9 @@ Expected<RestPaddedFilter> make_rest_padded_filter(double fc, double fs) {
   return f;
 }
 
-void rest_padded_filtfilt_adjoint(const RestPaddedFilter& f, std::size_t rest_window, std::span<double> g) {
+PaddingLevelWeights rest_padded_filtfilt_adjoint_levels(const RestPaddedFilter& f, std::span<double> g) {
   const std::size_t n = g.size();
-  if (n == 0 || rest_window == 0 || rest_window > n) return;
+  if (n == 0) return {};
   const double b0 = f.q.b[0];
   const StateSpace ss = state_space(f);
   const Mat2& a = ss.a;
@@ -119,10 +119,16 @@ void rest_padded_filtfilt_adjoint(const RestPaddedFilter& f, std::size_t rest_wi
     m0 = n0;
     m1 = n1;
   }
-  const double g_ms = b0 * m1;
+  return {b0 * m1, g_me};
+}
+
+void rest_padded_filtfilt_adjoint(const RestPaddedFilter& f, std::size_t rest_window, std::span<double> g) {
+  const std::size_t n = g.size();
+  if (n == 0 || rest_window == 0 || rest_window > n) return;
+  const PaddingLevelWeights levels = rest_padded_filtfilt_adjoint_levels(f, g);
   const double inv = 1.0 / static_cast<double>(rest_window);
-  for (std::size_t k = 0; k < rest_window; ++k) g[k] += g_ms * inv;
-  for (std::size_t k = n - rest_window; k < n; ++k) g[k] += g_me * inv;
+  for (std::size_t k = 0; k < rest_window; ++k) g[k] += levels.start * inv;
+  for (std::size_t k = n - rest_window; k < n; ++k) g[k] += levels.end * inv;
 }
 
 }  // namespace gaitd::core

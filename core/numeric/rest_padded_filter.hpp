@@ -82,8 +82,16 @@ inline void rest_padded_filtfilt(const RestPaddedFilter& f, std::size_t n, const
   }
 }
 
-// Adjoint of the map a → af above, including the padding levels m_s = mean(a[0..rest)) and
-// m_e = mean(a[n−rest..n)). In place: g holds ∂D/∂af on entry and ∂D/∂a on return.
+// Adjoint of the map (a, m_s, m_e) → af above. In place: g holds ∂D/∂af on entry and ∂D/∂a for
+// fixed levels on return; the result is (∂D/∂m_s, ∂D/∂m_e), for the caller to spread over the
+// samples the levels are averaged from.
+struct PaddingLevelWeights {
+  double start = 0.0;
+  double end = 0.0;
+};
+PaddingLevelWeights rest_padded_filtfilt_adjoint_levels(const RestPaddedFilter& f, std::span<double> g);
+
+// The same with the levels m_s = mean(a[0..rest)) and m_e = mean(a[n−rest..n)) spread back.
 void rest_padded_filtfilt_adjoint(const RestPaddedFilter& f, std::size_t rest_window, std::span<double> g);
 
 }  // namespace gaitd::core

@@ -218,7 +218,7 @@ void StreamPipeline::handle_closed(EventSink& sink) {
     const double var = (w.array().square() * sigma_.array().square()).sum();
     const double phi = var > 0.0 ? (w.array().square() * sigma_.array().square() * phi_.array()).sum() / var : 0.0;
     auto search = ofi_search(segment.acc, fs_, config_.axis, segment.rest_window, config_.ofi, std::sqrt(var), phi,
-                             workspace_);
+                             workspace_, segment.context);
     if (search) {
       ofi_fc_ = search->fc;
       ofi_closed_ = search->closed;
@@ -246,6 +246,7 @@ void StreamPipeline::estimate_segment(const ClosedSegment& segment, SegmentResul
   EstimatorParams params;
   params.fs = fs_;
   params.rest_window = std::max<std::size_t>(1, segment.rest_window);
+  params.rest_context = segment.context;
   params.ofi_close = config_.ofi.close;
   params.ofi_beta = config_.ofi.beta;
   const Vec3 weights = orientation_.rotation.row(ax).transpose();
@@ -274,6 +275,10 @@ void StreamPipeline::estimate_segment(const ClosedSegment& segment, SegmentResul
     if (method == Method::kOfi) {
       if (!ofi_fc_) continue;  // no cut-off yet: OFI waits for its calibration segment
       params.ofi_fc = *ofi_fc_;
+      // The closure test's noise allowance, 3·σv(T) per global axis (METHODS.md OFI step 3).
+      auto cv = noise_cache_.ofi_end_velocity(segment.acc.size(), params);
+      if (!cv) continue;
+      params.ofi_allowance = ofi_closure_allowance(*cv, orientation_.rotation, sigma_, phi_);
     }
     auto est = estimate(method, segment.acc, params, workspace_);
     if (!est) continue;

@@ -21,6 +21,13 @@ constexpr double kBacktrack = 0.5;  // s
 // as DDI and OFI need (METHODS.md, DDI): on WR Experiment 2 the DDI RMS error drops from 8.3 %
 // to 6.1 %, its noise-model floor being 6.6 %.
 constexpr double kDetectionGuard = 0.01;  // s
+// Rest context of a motion segment (METHODS.md, DDI; docs/SEGMENTATION.md): up to kRestBefore of
+// the still run that precedes the segment, and kRestAfter of stillness collected after its end
+// before it closes (the latency this adds). DDI and OFI average them with the segment's own
+// margins: with the margins alone, the noise of those 0.05 s means dominates DDI's error on WR's
+// 4 cm strokes (predicted 6.2 % at 1.7 s; 3.6 % with this context).
+constexpr double kRestBefore = 1.0;  // s
+constexpr double kRestAfter = 0.05;  // s
 // Smallest buffer: a stashed sample plus the next one, with room to spare (marks mode).
 constexpr std::size_t kMinCapacity = 4;
 
@@ -58,6 +65,8 @@ Segmenter::Segmenter(const SegmentationConfig& config, std::optional<double> ddi
   margin_n_ = samples_for(config.margin_s, fs);
   backtrack_n_ = std::max<std::size_t>(1, samples_for(kBacktrack, fs));
   guard_n_ = samples_for(kDetectionGuard, fs);
+  rest_before_n_ = samples_for(kRestBefore, fs);
+  rest_after_n_ = samples_for(kRestAfter, fs);
   const std::size_t capacity =
       std::max(kMinCapacity, std::min(kMaxCapacity, samples_for(config.max_segment_s, fs) + 1));
   window_n_ = std::max<std::size_t>(2, samples_for(config.window_s, fs) + 1);
@@ -65,7 +74,7 @@ Segmenter::Segmenter(const SegmentationConfig& config, std::optional<double> ddi
   // All memory is taken here: push() only writes into these.
   buffer_.assign(capacity, Vec3::Zero());
   if (config.mode == SegmentationMode::kMotion)
-    history_.assign(std::min(capacity - 1, margin_n_ + guard_n_ + backtrack_n_ + 1), HistorySample{});
+    history_.assign(std::min(capacity - 1, margin_n_ + guard_n_ + backtrack_n_ + 1) + rest_before_n_, HistorySample{});
 }
 
 void Segmenter::set_sigma(double sigma) {
@@ -108,9 +117,9 @@ void Segmenter::count_still(double dev) {
   previous_non_still_ = non_still;
 }
 
-void Segmenter::remember(const MotionSample& s) {
+void Segmenter::remember(const MotionSample& s, std::size_t still_run) {
   if (history_.empty()) return;
-  history_[history_head_] = HistorySample{s.t, s.acc, s.lost_before, s.saturated};
+  history_[history_head_] = HistorySample{s.t, s.acc, s.lost_before, s.saturated, still_run};
   history_head_ = (history_head_ + 1) % history_.size();
   history_fill_ = std::min(history_fill_ + 1, history_.size());
 }
@@ -151,6 +160,8 @@ SegmentEvent Segmenter::close(std::uint32_t extra_quality) {
   closed_.t_end = t_last_;
   closed_.lost_samples = lost_;
   closed_.rest_window = rest_window_for(count_);
+  closed_.context = config_.mode == SegmentationMode::kMotion ? context_ : RestContext{};
+  if (closed_.context.after > 0) closed_.context.after_mean = after_sum_ / static_cast<double>(closed_.context.after);
   closed_.quality = quality_ | extra_quality;
   const std::size_t n = closed_.rest_window;
   if (spread(acc.first(n)) > rest_limit_ || spread(acc.last(n)) > rest_limit_) closed_.quality |= kQualityNotAtRest;
@@ -189,7 +200,11 @@ SegmentEvent Segmenter::push(const MotionSample& sample) {
 
 SegmentEvent Segmenter::push_motion(const MotionSample& s) {
   const double dev = deviation(s.acc);
-  remember(s);
+  count_still(dev);
+  // The still run without a gap, for the rest context of the next segment.
+  const bool still = still_run_ > 0;
+  rest_run_ = !still ? 0 : (s.lost_before > 0 ? 1 : rest_run_ + 1);
+  remember(s, rest_run_);
   const std::size_t still_needed = std::max<std::size_t>(1, margin_n_);
   switch (state_) {
     case State::kIdle:
@@ -207,7 +222,7 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
       };
       std::size_t run = 1;
       while (run < history_fill_ && run <= backtrack_n_ && !(deviation(back(run).acc) < still_threshold_)) ++run;
-      const std::size_t take = std::min(history_fill_, run + guard_n_ + margin_n_);
+      const std::size_t take = std::min({history_fill_, run + guard_n_ + margin_n_, buffer_.size() - 1});
       count_ = 0;
       quality_ = 0;
       lost_ = 0;
@@ -218,6 +233,16 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
         const HistorySample& hs = back(i);
         append(MotionSample{hs.t, hs.acc, hs.lost_before, hs.saturated});
         integrate(hs.acc);
+      }
+      // Rest context before: the still run that ends just before the first sample, contiguous
+      // with it (no gap in between), at most rest_before_n_ samples.
+      context_ = RestContext{};
+      if (take >= 1 && take < history_fill_ && back(take - 1).lost_before == 0) {
+        const std::size_t p = std::min({rest_before_n_, history_fill_ - take, back(take).still_run});
+        Vec3 sum = Vec3::Zero();
+        for (std::size_t i = 0; i < p; ++i) sum += back(take + i).acc;
+        context_.before = p;
+        if (p > 0) context_.before_mean = sum / static_cast<double>(p);
       }
       peak_speed_ = velocity_.norm();
       peak_velocity_ = velocity_;
@@ -235,7 +260,6 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
         peak_speed_ = speed;
         peak_velocity_ = velocity_;
       }
-      count_still(dev);
       if (still_run_ >= still_needed + guard_n_) {
         if (peak_speed_ < config_.min_speed) {
           in_segment_ = false;
@@ -247,8 +271,13 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
         // peak): the motion ended guard + margin_s ago. The reversal case is a saturated acceleration
         // pulse (LS at 2 g in Experiments 7–8): the clipped part is missing from the integral,
         // so the deceleration overshoots it.
-        if (speed <= config_.end_velocity_fraction * peak_speed_ || velocity_.dot(peak_velocity_) < 0.0)
-          return close(0);
+        if (speed <= config_.end_velocity_fraction * peak_speed_ || velocity_.dot(peak_velocity_) < 0.0) {
+          if (rest_after_n_ == 0) return close(0);
+          // The segment (the integration interval) is complete; collect rest after it.
+          state_ = State::kRestAfter;
+          after_sum_ = Vec3::Zero();
+          return SegmentEvent::kNone;
+        }
       }
       if (count_ == buffer_.size()) {
         close(kQualityTooLong);
@@ -258,11 +287,18 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
       }
       return SegmentEvent::kNone;
     }
+    case State::kRestAfter:
+      // A sample that is not still, or follows a gap, is not rest contiguous with the segment: close
+      // without it. It stays in the history, so a motion onset there is back-dated by the next push
+      // (an onset needs a sample beyond the threshold; a real pulse has several).
+      if (!still || s.lost_before > 0) return close(0);
+      after_sum_ += s.acc;
+      if (++context_.after == rest_after_n_) return close(0);
+      return SegmentEvent::kNone;
     case State::kWaitStill:
       // After a too-long segment: whatever kept it open (motion or a bias step) must settle
       // first; the rest level follows meanwhile.
       track_rest(s.acc);
-      count_still(dev);
       if (still_run_ >= still_needed) state_ = State::kIdle;
       return SegmentEvent::kNone;
   }
@@ -341,7 +377,9 @@ void Segmenter::mark(double t) {
 SegmentEvent Segmenter::flush_lost() {
   closed_ = ClosedSegment{};
   SegmentEvent event = SegmentEvent::kNone;
-  if (in_segment_) {
+  if (state_ == State::kRestAfter) {
+    event = close(0);  // the segment itself is complete; only some of its rest after is missing
+  } else if (in_segment_) {
     if (count_ >= 2) {
       event = close(kQualityDeviceLost);
     } else {
@@ -355,6 +393,7 @@ SegmentEvent Segmenter::flush_lost() {
   stashed_ = false;
   history_fill_ = 0;
   still_run_ = 0;
+  rest_run_ = 0;
   velocity_ = Vec3::Zero();
   peak_velocity_ = Vec3::Zero();
   pending_lost_ = 0;

@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "core/config.hpp"
+#include "core/estimate/rest_context.hpp"
 #include "core/types.hpp"
 
 namespace gaitd::core {
@@ -54,6 +55,9 @@ struct ClosedSegment {
   std::uint32_t quality = 0;  // QualityFlag bits set by segmentation (gap, saturated, too_long, not_at_rest)
   std::uint32_t lost_samples = 0;
   std::size_t rest_window = 1;  // n for DDI/OFI: margin (motion) or 10 % (fixed, marks), or ddi_window_s
+  // motion mode: the rest just before and just after `acc`, which extends DDI's and OFI's rest
+  // windows (EstimatorParams::rest_context). Empty in the other modes.
+  RestContext context;
 };
 
 class Segmenter {
@@ -92,12 +96,13 @@ class Segmenter {
   static constexpr std::size_t kMaxPendingMarks = 16;
 
  private:
-  enum class State : std::uint8_t { kIdle, kMotion, kWaitStill, kWindow };
+  enum class State : std::uint8_t { kIdle, kMotion, kRestAfter, kWaitStill, kWindow };
   struct HistorySample {
     double t = 0.0;
     Vec3 acc = Vec3::Zero();
     std::uint32_t lost_before = 0;
     bool saturated = false;
+    std::size_t still_run = 0;  // consecutive still samples (without a gap) ending with this one
   };
 
   SegmentEvent push_motion(const MotionSample& s);
@@ -111,7 +116,7 @@ class Segmenter {
   void track_rest(const Vec3& acc);
   void count_still(double dev);
   void integrate(const Vec3& acc);
-  void remember(const MotionSample& s);
+  void remember(const MotionSample& s, std::size_t still_run);
   void update_thresholds();
 
   SegmentationConfig config_;
@@ -128,8 +133,10 @@ class Segmenter {
   double h_ = 0.0;
   std::size_t margin_n_ = 0;
   std::size_t backtrack_n_ = 0;
-  std::size_t guard_n_ = 0;   // kDetectionGuard in samples
-  std::size_t window_n_ = 0;  // fixed mode
+  std::size_t guard_n_ = 0;        // kDetectionGuard in samples
+  std::size_t rest_before_n_ = 0;  // most rest samples taken from before a segment
+  std::size_t rest_after_n_ = 0;   // rest samples collected after a segment before it closes
+  std::size_t window_n_ = 0;       // fixed mode
   double onset_threshold_ = 0.0;
   double still_threshold_ = 0.0;
   double rest_limit_ = 0.0;
@@ -149,6 +156,9 @@ class Segmenter {
   Vec3 peak_velocity_ = Vec3::Zero();  // velocity_ when its norm peaked
   double peak_speed_ = 0.0;
   std::size_t still_run_ = 0;  // consecutive still samples
+  std::size_t rest_run_ = 0;   // the same, restarted by a gap
+  RestContext context_;        // of the open segment
+  Vec3 after_sum_ = Vec3::Zero();
   bool previous_non_still_ = false;
   std::vector<HistorySample> history_;  // ring of the latest samples, for the pre-onset margin
   std::size_t history_head_ = 0;        // next write position

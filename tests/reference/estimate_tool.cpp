@@ -2,12 +2,18 @@
 // (methods_ref.py). Not installed; a test helper.
 //
 //   estimate_tool --fs HZ --rest-window N [--ofi-fc HZ] [--ofi-close X] [--ofi-beta X]
+//                 [--context P,Q] [--ofi-allowance X | --ofi-noise-allowance]
 //                 [--methods all|cms,lri,...] [--noise SIGMA,PHI]  < samples.csv
 //
 // stdin: one sample per line, "ax,ay,az" (m/s²); blank lines and lines starting with '#' are
-// skipped. stdout: "method,dx,dy,dz,blend_x,blend_y,blend_z,finite[,noise_x,noise_y,noise_z]" with
-// every number printed round-trip exact (%.17g). --noise adds the predicted 1-σ error of each axis
-// for white-to-AR(1) noise r[j] = σ²·φ^|j|, from the weights of the branch the estimator took.
+// skipped. With --context P,Q the first P samples are the rest before the segment and the last Q
+// the rest after it (EstimatorParams::rest_context gets their counts and means); the segment is
+// the samples in between. stdout: "method,dx,dy,dz,blend_x,blend_y,blend_z,finite[,noise_x,
+// noise_y,noise_z]" with every number printed round-trip exact (%.17g). --noise adds the predicted
+// 1-σ error of each axis for white-to-AR(1) noise r[j] = σ²·φ^|j| in every sample read (context
+// included), from the weights of the branch the estimator took. OFI's closure allowance is
+// --ofi-allowance on every axis, or with --ofi-noise-allowance 3·σv(T) for the --noise model, as the
+// pipeline computes it (then printed first as "ofi_allowance,ax,ay,az").
 // Exit codes: 0 ok, 2 usage, 3 unreadable input (the message names the line).
 #include <CLI/CLI.hpp>
 #include <charconv>
@@ -56,6 +62,9 @@ int run(int argc, char** argv) {
   EstimatorParams params;
   std::string methods_text = "all";
   std::vector<double> noise;
+  std::vector<std::size_t> context;
+  double allowance = 0.0;
+  bool noise_allowance = false;
   app.add_option("--fs", params.fs, "sampling rate, Hz")->required();
   app.add_option("--rest-window", params.rest_window, "samples averaged at each end (DDI, OFI padding)")->required();
   app.add_option("--ofi-fc", params.ofi_fc, "OFI high-pass cut-off, Hz");
@@ -63,6 +72,11 @@ int run(int argc, char** argv) {
   app.add_option("--ofi-beta", params.ofi_beta, "OFI arctangent blend steepness");
   app.add_option("--methods", methods_text, "all or a comma-separated list");
   app.add_option("--noise", noise, "SIGMA,PHI: also print the predicted noise per axis")->delimiter(',')->expected(2);
+  app.add_option("--context", context, "P,Q: the first P and last Q samples are rest context")
+      ->delimiter(',')
+      ->expected(2);
+  auto* fixed = app.add_option("--ofi-allowance", allowance, "OFI closure allowance on every axis, m/s");
+  app.add_flag("--ofi-noise-allowance", noise_allowance, "OFI closure allowance 3·σv(T) from --noise")->excludes(fixed);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -103,9 +117,42 @@ int run(int argc, char** argv) {
     }
     samples.push_back(a);
   }
+  if (noise_allowance && noise.size() != 2) {
+    std::fprintf(stderr, "estimate_tool: --ofi-noise-allowance needs --noise\n");
+    return 2;
+  }
+  // The rest context: counts and means, the segment without it.
+  std::vector<Vec3> all = samples;
+  if (context.size() == 2) {
+    const std::size_t p = context[0], q = context[1];
+    if (p + q >= samples.size()) {
+      std::fprintf(stderr, "estimate_tool: --context %zu,%zu leaves no segment of %zu samples\n", p, q, samples.size());
+      return 2;
+    }
+    RestContext& rc = params.rest_context;
+    rc.before = p;
+    rc.after = q;
+    for (std::size_t i = 0; i < p; ++i) rc.before_mean += samples[i] / static_cast<double>(p);
+    for (std::size_t i = samples.size() - q; i < samples.size(); ++i)
+      rc.after_mean += samples[i] / static_cast<double>(q);
+    samples =
+        std::vector<Vec3>(all.begin() + static_cast<std::ptrdiff_t>(p), all.end() - static_cast<std::ptrdiff_t>(q));
+  }
+  params.ofi_allowance = Vec3::Constant(allowance);
 
   EstimatorWorkspace workspace(samples.size());
   NoiseWeightCache cache;
+  if (noise_allowance) {
+    auto cv = cache.ofi_end_velocity(samples.size(), params);
+    if (!cv) {
+      std::fprintf(stderr, "estimate_tool: OFI end-velocity weights: %s\n", cv.error().message.c_str());
+      return 2;
+    }
+    params.ofi_allowance =
+        ofi_closure_allowance(*cv, Mat3::Identity(), Vec3::Constant(noise[0]), Vec3::Constant(noise[1]));
+    std::printf("ofi_allowance,%.17g,%.17g,%.17g\n", params.ofi_allowance.x(), params.ofi_allowance.y(),
+                params.ofi_allowance.z());
+  }
   for (Method m : kAllMethods) {
     if (!methods.contains(m)) continue;
     auto r = estimate(m, samples, params, workspace);

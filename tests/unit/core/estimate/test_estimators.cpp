@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <limits>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "core/estimate/estimators.hpp"
@@ -79,56 +80,100 @@ TEST(Estimators, LriReturnsHalfTheDistanceOnSymmetricVelocity) {
   }
 }
 
-TEST(Estimators, DdiRemovesAtLeast99PercentOfALinearAccelerationDrift) {
+TEST(Estimators, DdiRemovesALinearAccelerationDrift) {
+  // The drift line goes through the window means at the windows' centres, so an offset plus a
+  // slope is removed to rounding — with the segment's own windows and with a rest context.
   test::Stroke stroke;
   const std::vector<Vec3> clean = stroke.acceleration();
-  std::vector<Vec3> drifted = clean, offset = clean;
-  for (std::size_t k = 0; k < clean.size(); ++k) {
-    const double t = static_cast<double>(k) / stroke.fs;
-    drifted[k] += Vec3(0.05 + 0.01 * t, -0.04 + 0.005 * t, 0.03 - 0.004 * t);
-    offset[k] += Vec3(0.05, -0.04, 0.03);
+  const Vec3 c0(0.05, -0.04, 0.03), c1(0.01, 0.005, -0.004);
+  auto drift = [&](double t) -> Vec3 { return c0 + c1 * t; };
+  std::vector<Vec3> drifted = clean;
+  for (std::size_t k = 0; k < clean.size(); ++k) drifted[k] += drift(static_cast<double>(k) / stroke.fs);
+  for (const auto& [before, after] : {std::pair<std::size_t, std::size_t>{0, 0}, {512, 26}, {100, 0}}) {
+    EstimatorParams p = params(stroke.fs, stroke.margin_samples());
+    // Rest context of the drifted stream: the mean of the drift over those samples.
+    Vec3 sum_before = Vec3::Zero(), sum_after = Vec3::Zero();
+    for (std::size_t i = 1; i <= before; ++i) sum_before += drift(-static_cast<double>(i) / stroke.fs);
+    for (std::size_t i = 0; i < after; ++i) sum_after += drift(static_cast<double>(clean.size() + i) / stroke.fs);
+    p.rest_context.before = before;
+    p.rest_context.after = after;
+    if (before > 0) p.rest_context.before_mean = sum_before / static_cast<double>(before);
+    if (after > 0) p.rest_context.after_mean = sum_after / static_cast<double>(after);
+    EstimatorParams p_clean = p;
+    p_clean.rest_context.before_mean = p_clean.rest_context.after_mean = Vec3::Zero();
+    const Vec3 cms_effect = run(Method::kCms, drifted, p).displacement - run(Method::kCms, clean, p).displacement;
+    const Vec3 ddi_clean = run(Method::kDdi, clean, p_clean).displacement;
+    const Vec3 ddi_effect = run(Method::kDdi, drifted, p).displacement - ddi_clean;
+    for (int l = 0; l < 3; ++l) {
+      EXPECT_GT(std::abs(cms_effect[l]), 0.03) << l;                             // the drift matters to CMS…
+      EXPECT_LE(std::abs(ddi_effect[l]), 1e-12 * std::abs(cms_effect[l])) << l;  // …and not to DDI
+    }
+    // On the clean stroke DDI is the distance (the rest windows are truly at rest).
+    EXPECT_NEAR(ddi_clean.z(), stroke.distance, 1e-4 * stroke.distance) << before << " " << after;
   }
-  const EstimatorParams p = params(stroke.fs, stroke.margin_samples());
-  const Vec3 cms_clean = run(Method::kCms, clean, p).displacement;
-  const Vec3 ddi_clean = run(Method::kDdi, clean, p).displacement;
-  const Vec3 cms_effect = run(Method::kCms, drifted, p).displacement - cms_clean;
-  const Vec3 ddi_effect = run(Method::kDdi, drifted, p).displacement - ddi_clean;
-  const Vec3 ddi_offset = run(Method::kDdi, offset, p).displacement - ddi_clean;
-  for (int l = 0; l < 3; ++l) {
-    EXPECT_GT(std::abs(cms_effect[l]), 0.03) << l;                            // the drift matters to CMS…
-    EXPECT_LE(std::abs(ddi_effect[l]), 0.01 * std::abs(cms_effect[l])) << l;  // …and hardly to DDI
-    EXPECT_NEAR(ddi_offset[l], 0.0, 1e-12) << l;                              // a pure offset is removed to rounding
-  }
-  // On the clean stroke DDI is the distance (the rest windows are truly at rest).
-  EXPECT_NEAR(ddi_clean.z(), stroke.distance, 1e-4 * stroke.distance);
 }
 
 TEST(Estimators, EveryMethodMatchesALiteralImplementationOfMethodsMd) {
   std::mt19937_64 rng(3);
   std::normal_distribution<double> normal;
+  struct Context {
+    std::size_t before, after;
+  };
   for (std::size_t n : {2u, 3u, 4u, 7u, 64u, 301u}) {
     for (double fc : {0.05, 2.0}) {
-      std::vector<Vec3> a(n);
-      for (Vec3& x : a) x = Vec3(normal(rng), normal(rng), 0.5 + normal(rng));
-      const std::size_t rest = std::max<std::size_t>(1, n / 10);
-      EstimatorParams p = params(100.0, rest, fc);
-      for (Method m : kAllMethods) {
-        const EstimateResult r = run(m, a, p);
-        ASSERT_TRUE(r.finite);
-        for (int l = 0; l < 3; ++l) {
-          std::vector<double> axis(n);
-          for (std::size_t k = 0; k < n; ++k) axis[k] = a[k][l];
-          const test::ReferenceResult ref =
-              test::reference_method(m, axis, {p.fs, p.rest_window, p.ofi_fc, p.ofi_close, p.ofi_beta});
-          const double scale = std::max(1e-3, std::abs(ref.d));
-          EXPECT_NEAR(r.displacement[l], ref.d, 1e-10 * scale) << method_name(m) << " n=" << n << " l=" << l;
-          if (m == Method::kOfi) {
-            EXPECT_EQ(r.ofi_blended[l], ref.blended) << "n=" << n << " l=" << l;
+      for (const Context ctx : {Context{0, 0}, Context{40, 0}, Context{0, 3}, Context{25, 9}}) {
+        for (double allowance : {0.0, 0.3}) {
+          std::vector<Vec3> a(n), before(ctx.before), after(ctx.after);
+          for (Vec3& x : a) x = Vec3(normal(rng), normal(rng), 0.5 + normal(rng));
+          for (Vec3& x : before) x = Vec3(normal(rng), normal(rng), 0.5 + normal(rng));
+          for (Vec3& x : after) x = Vec3(normal(rng), normal(rng), 0.5 + normal(rng));
+          const std::size_t rest = std::max<std::size_t>(1, n / 10);
+          EstimatorParams p = params(100.0, rest, fc);
+          p.ofi_allowance = Vec3(allowance, 2.0 * allowance, 0.5 * allowance);
+          p.rest_context.before = ctx.before;
+          p.rest_context.after = ctx.after;
+          for (const Vec3& x : before) p.rest_context.before_mean += x / static_cast<double>(ctx.before);
+          for (const Vec3& x : after) p.rest_context.after_mean += x / static_cast<double>(ctx.after);
+          for (Method m : kAllMethods) {
+            const EstimateResult r = run(m, a, p);
+            ASSERT_TRUE(r.finite);
+            for (int l = 0; l < 3; ++l) {
+              test::ReferenceParams ref_params{p.fs,       p.rest_window,      p.ofi_fc, p.ofi_close,
+                                               p.ofi_beta, p.ofi_allowance[l], {},       {}};
+              std::vector<double> axis(n);
+              for (std::size_t k = 0; k < n; ++k) axis[k] = a[k][l];
+              for (const Vec3& x : before) ref_params.before.push_back(x[l]);
+              for (const Vec3& x : after) ref_params.after.push_back(x[l]);
+              const test::ReferenceResult ref = test::reference_method(m, axis, ref_params);
+              const double scale = std::max(1e-3, std::abs(ref.d));
+              EXPECT_NEAR(r.displacement[l], ref.d, 1e-10 * scale)
+                  << method_name(m) << " n=" << n << " l=" << l << " context " << ctx.before << "+" << ctx.after;
+              if (m == Method::kOfi) {
+                EXPECT_EQ(r.ofi_blended[l], ref.blended) << "n=" << n << " l=" << l;
+              }
+            }
           }
         }
       }
     }
   }
+}
+
+TEST(Estimators, OfiBlendsWithinTheNoiseAllowance) {
+  // A motion whose velocity does not quite return to zero: it ends at 0.25·V (peak V), beyond the
+  // 10 % tolerance of the closure test.
+  test::Stroke stroke;
+  const std::vector<Vec3> closing = stroke.acceleration();
+  stroke.decelerate = false;
+  const std::vector<Vec3> open = stroke.acceleration();
+  std::vector<Vec3> a(closing.size());
+  for (std::size_t k = 0; k < a.size(); ++k) a[k] = 0.75 * closing[k] + 0.25 * open[k];
+  EstimatorParams p = params(stroke.fs, stroke.margin_samples(), 0.01);
+  EXPECT_FALSE(run(Method::kOfi, a, p).ofi_blended[2]);
+  p.ofi_allowance = Vec3(0.0, 0.0, 0.3 * stroke.speed());  // the allowance covers it
+  EXPECT_TRUE(run(Method::kOfi, a, p).ofi_blended[2]);
+  p.ofi_allowance = Vec3(0.3 * stroke.speed(), 0.0, 0.2 * stroke.speed());  // it does not (z)
+  EXPECT_FALSE(run(Method::kOfi, a, p).ofi_blended[2]);
 }
 
 TEST(Estimators, OfiTakesBothBranchesPerAxis) {
@@ -222,6 +267,39 @@ TEST(Estimators, RejectsBadParameters) {
   EstimatorParams close = params(100.0, 5);
   close.ofi_close = kNan;
   EXPECT_FALSE(estimate(Method::kOfi, a, close, ws));
+  for (double bad : {kNan, -1e-9, -kInf}) {
+    EstimatorParams allowance = params(100.0, 5);
+    allowance.ofi_allowance = Vec3(0.0, bad, 0.0);
+    auto r = estimate(Method::kOfi, a, allowance, ws);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_NE(r.error().message.find("ofi_allowance"), std::string::npos) << r.error().message;
+    EXPECT_TRUE(estimate(Method::kMsi, a, allowance, ws));  // other methods ignore it
+  }
+  EstimatorParams huge = params(100.0, 5);
+  huge.rest_context.before = std::size_t{1} << 40;
+  for (Method m : kAllMethods) {
+    auto r = estimate(m, a, huge, ws);
+    ASSERT_FALSE(r) << method_name(m);
+    EXPECT_NE(r.error().message.find("rest_context"), std::string::npos) << r.error().message;
+  }
+}
+
+TEST(Estimators, NonFiniteRestContextGivesANonFiniteResult) {
+  EstimatorWorkspace ws(64);
+  const std::vector<Vec3> a(64, Vec3(0.1, 0.2, 0.3));
+  for (double bad : {kNan, kInf}) {
+    EstimatorParams p = params(100.0, 5, 1.0);
+    p.rest_context.after = 10;
+    p.rest_context.after_mean = Vec3(0.0, 0.0, bad);
+    for (Method m : kAllMethods) {
+      auto r = estimate(m, a, p, ws);
+      ASSERT_TRUE(r);
+      EXPECT_FALSE(r->finite) << method_name(m);
+    }
+    // A mean without samples is not read.
+    p.rest_context.after = 0;
+    EXPECT_TRUE(estimate(Method::kDdi, a, p, ws)->finite);
+  }
 }
 
 TEST(Estimators, RejectsSegmentsBeyondCapacityAndWrongProfiles) {

@@ -2,6 +2,7 @@
 // AR(1) sensor noise of the three Table 3 profiles through estimate(), for every method, at
 // N ∈ {50, 200, 870, 2100}. 12 000 realisations per case (4 000 calls × 3 independent axes): the
 // relative standard error of an RMS estimate is 1/sqrt(2M) ≈ 0.65 %, so the 5 % tolerance is ≈ 8 σ.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <gtest/gtest.h>
@@ -129,6 +130,87 @@ TEST(NoiseMonteCarlo, PredictionMatchesSimulationForEveryMethod) {
         std::printf("%s N=%4zu %-11s predicted %.4e m  simulated %.4e m  ratio %.4f\n", prof.name, n, label, predicted,
                     simulated, simulated / predicted);
         EXPECT_NEAR(simulated / predicted, 1.0, kTolerance) << prof.name << " N=" << n << " " << label;
+      }
+    }
+  }
+}
+
+// Motion segmentation's rest windows: the 0.05 s margins inside the segment (at most 10 % of it)
+// plus the rest context, 1 s before and as much as the margin after (docs/SEGMENTATION.md). The noise runs continuously
+// through context and segment (one AR(1) realisation), as on the stream; the context enters through its means.
+TEST(NoiseMonteCarlo, PredictionMatchesSimulationWithRestContext) {
+  std::uint64_t seed = 5000;
+  for (const Profile& prof : kProfiles) {
+    const double sigma_c = prof.density_ug * 1e-6 * kStandardGravity;
+    const double sigma_d = sigma_c * std::sqrt(std::numbers::pi * prof.bandwidth / 2.0);
+    const double phi = std::exp(-2.0 * std::numbers::pi * prof.bandwidth / prof.fs);
+    for (std::size_t n : {50u, 200u, 870u, 2100u}) {
+      EstimatorParams p;
+      p.fs = prof.fs;
+      // The margins, but within the stroke's 10 % of rest at each end.
+      p.rest_window = std::min(static_cast<std::size_t>(std::lround(0.05 * prof.fs)), n / 10);
+      p.ofi_fc = 0.1 * prof.fs / static_cast<double>(n - 1);
+      p.rest_context.before = static_cast<std::size_t>(std::lround(1.0 * prof.fs));
+      p.rest_context.after = p.rest_window;
+      const std::size_t before = p.rest_context.before, after = p.rest_context.after;
+      EstimatorWorkspace ws(n);
+      const test::Stroke closing = stroke_for(n, prof.fs, true), open = stroke_for(n, prof.fs, false);
+      const std::vector<Vec3> stroke_blend = closing.acceleration(1.0, 1.0);
+      const std::vector<Vec3> stroke_direct = open.acceleration(1.0, 1.0);
+      auto base_blend = estimate(Method::kOfi, stroke_blend, p, ws);
+      auto base_direct = estimate(Method::kOfi, stroke_direct, p, ws);
+      auto base_ddi = estimate(Method::kDdi, stroke_blend, p, ws);
+      ASSERT_TRUE(base_blend && base_direct && base_ddi);
+      ASSERT_TRUE(base_blend->ofi_blended[2]);
+      ASSERT_FALSE(base_direct->ofi_blended[2]);
+
+      Accumulator ddi, ofi_blend, ofi_direct;
+      Ar1 noise(sigma_d, phi, ++seed);
+      std::vector<Vec3> ext(before + n + after), a(n);
+      for (std::size_t call = 0; call < kCalls; ++call) {
+        noise.fill(ext);
+        EstimatorParams q = p;
+        q.rest_context.before_mean = q.rest_context.after_mean = Vec3::Zero();
+        for (std::size_t i = 0; i < before; ++i) q.rest_context.before_mean += ext[i] / static_cast<double>(before);
+        for (std::size_t i = before + n; i < ext.size(); ++i)
+          q.rest_context.after_mean += ext[i] / static_cast<double>(after);
+        const struct {
+          const std::vector<Vec3>* stroke;
+          Method method;
+          const EstimateResult* base;
+          Accumulator* out;
+          bool blend;
+        } runs[] = {{&stroke_blend, Method::kDdi, &*base_ddi, &ddi, false},
+                    {&stroke_blend, Method::kOfi, &*base_blend, &ofi_blend, true},
+                    {&stroke_direct, Method::kOfi, &*base_direct, &ofi_direct, false}};
+        for (const auto& run : runs) {
+          for (std::size_t k = 0; k < n; ++k) a[k] = (*run.stroke)[k] + ext[before + k];
+          auto r = estimate(run.method, a, q, ws);
+          ASSERT_TRUE(r && r->finite);
+          for (int l = 0; l < 3; ++l) {
+            if (run.method == Method::kOfi) {
+              ASSERT_EQ(r->ofi_blended[l], run.blend) << "the noise flipped the branch";
+            }
+            run.out->add(r->displacement[l] - run.base->displacement[l]);
+          }
+        }
+      }
+      const struct {
+        const char* label;
+        Method method;
+        bool blend;
+        const Accumulator* acc;
+      } checks[] = {{"ddi", Method::kDdi, false, &ddi},
+                    {"ofi(blend)", Method::kOfi, true, &ofi_blend},
+                    {"ofi(direct)", Method::kOfi, false, &ofi_direct}};
+      for (const auto& check : checks) {
+        std::vector<double> c(weight_count(n, p));
+        ASSERT_TRUE(method_weights(check.method, n, p, check.blend, c));
+        const double predicted = predicted_noise(c, sigma_d, phi);
+        const double simulated = check.acc->rms();
+        std::printf("%s N=%4zu context %zu+%zu %-11s predicted %.4e m  simulated %.4e m  ratio %.4f\n", prof.name, n,
+                    before, after, check.label, predicted, simulated, simulated / predicted);
+        EXPECT_NEAR(simulated / predicted, 1.0, kTolerance) << prof.name << " N=" << n << " " << check.label;
       }
     }
   }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/estimate/noise.hpp"
+#include "core/numeric/integrate.hpp"
 #include "test_support.hpp"
 
 namespace gaitd::core {
@@ -16,20 +17,31 @@ struct Rates {
   double fc;
 };
 
-// Impulse-response weights of axis x via estimate(); returns false if a branch differed from `blend`.
-std::vector<double> impulse_weights(Method m, std::size_t n, const EstimatorParams& p, bool blend) {
+// Impulse-response weights of axis x via estimate(), over every sample the estimate depends on:
+// the rest context before (an impulse there moves before_mean by 1/P), the segment, the context
+// after. Expects every impulse to take the branch `blend`.
+std::vector<double> impulse_weights(Method m, std::size_t n, const EstimatorParams& params, bool blend) {
   EstimatorWorkspace ws(n);
-  std::vector<double> c(n);
+  const std::size_t before = params.rest_context.before, after = params.rest_context.after;
+  std::vector<double> c(before + n + after);
   std::vector<Vec3> a(n, Vec3::Zero());
-  for (std::size_t k = 0; k < n; ++k) {
-    a[k].x() = 1.0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    EstimatorParams p = params;
+    p.rest_context.before_mean = p.rest_context.after_mean = Vec3::Zero();
+    if (i < before) {
+      p.rest_context.before_mean.x() = 1.0 / static_cast<double>(before);
+    } else if (i < before + n) {
+      a[i - before].x() = 1.0;
+    } else {
+      p.rest_context.after_mean.x() = 1.0 / static_cast<double>(after);
+    }
     auto r = estimate(m, a, p, ws);
     EXPECT_TRUE(r);
-    c[k] = r->displacement.x();
+    c[i] = r->displacement.x();
     if (m == Method::kOfi) {
-      EXPECT_EQ(r->ofi_blended[0], blend) << "k=" << k;
+      EXPECT_EQ(r->ofi_blended[0], blend) << "i=" << i;
     }
-    a[k].x() = 0.0;
+    if (i >= before && i < before + n) a[i - before].x() = 0.0;
   }
   return c;
 }
@@ -41,31 +53,90 @@ double max_abs(const std::vector<double>& x) {
 }
 
 TEST(NoiseWeights, AdjointEqualsImpulseResponseForEveryMethodAndBranch) {
+  struct Context {
+    std::size_t before, after;
+  };
   for (const Rates s : {Rates{100.0, 1.0}, Rates{512.0, 0.01}, Rates{120.0, 0.2}}) {
     for (std::size_t n : {2u, 3u, 4u, 5u, 6u, 51u, 100u, 201u}) {
       for (std::size_t rest : {std::size_t{1}, std::max<std::size_t>(1, n / 10), n}) {
-        EstimatorParams p;
-        p.fs = s.fs;
-        p.rest_window = rest;
-        p.ofi_fc = s.fc;
-        for (Method m : kAllMethods) {
-          for (bool blend : {false, true}) {
-            if (m != Method::kOfi && blend) continue;
-            // close = 1 always blends (|vd(T)| ≤ max|vd|); close = 0 blends only if vd(T) is exactly 0.
-            p.ofi_close = blend ? 1.0 : 0.0;
-            const std::vector<double> slow = impulse_weights(m, n, p, blend);
-            std::vector<double> fast(n);
-            ASSERT_TRUE(method_weights(m, n, p, blend, fast));
-            // A displacement weight is naturally O(h·T) (CMS: h·(T − t_k)); weights far below that
-            // are cancellation results (OFI on 2 samples) and are compared at that natural scale.
-            const double natural = static_cast<double>(n - 1) / (s.fs * s.fs);
-            const double tol = 1e-12 * std::max(max_abs(slow), natural);
-            for (std::size_t k = 0; k < n; ++k)
-              ASSERT_NEAR(fast[k], slow[k], tol) << method_name(m) << " blend=" << blend << " n=" << n
-                                                 << " rest=" << rest << " fc=" << s.fc << " k=" << k;
+        for (const Context ctx : {Context{0, 0}, Context{7, 0}, Context{0, 2}, Context{30, 5}}) {
+          EstimatorParams p;
+          p.fs = s.fs;
+          p.rest_window = rest;
+          p.ofi_fc = s.fc;
+          p.rest_context.before = ctx.before;
+          p.rest_context.after = ctx.after;
+          for (Method m : kAllMethods) {
+            for (bool blend : {false, true}) {
+              if (m != Method::kOfi && blend) continue;
+              // close = 1 always blends (|vd(T)| ≤ max|vd|); close = 0 blends only if vd(T) is exactly 0.
+              p.ofi_close = blend ? 1.0 : 0.0;
+              const std::vector<double> slow = impulse_weights(m, n, p, blend);
+              std::vector<double> fast(weight_count(n, p));
+              ASSERT_TRUE(method_weights(m, n, p, blend, fast));
+              // A displacement weight is naturally O(h·T) (CMS: h·(T − t_k)); weights far below that
+              // are cancellation results (OFI on 2 samples) and are compared at that natural scale.
+              const double natural = static_cast<double>(n - 1) / (s.fs * s.fs);
+              const double tol = 1e-12 * std::max(max_abs(slow), natural);
+              for (std::size_t k = 0; k < fast.size(); ++k)
+                ASSERT_NEAR(fast[k], slow[k], tol)
+                    << method_name(m) << " blend=" << blend << " n=" << n << " rest=" << rest << " fc=" << s.fc
+                    << " context " << ctx.before << "+" << ctx.after << " k=" << k;
+            }
           }
         }
       }
+    }
+  }
+}
+
+TEST(NoiseWeights, OfiEndVelocityWeightsAreTheImpulseResponseOfVdT) {
+  // vd(T) = S(af)[N−1] written out: the padding materialised (long double), Simpson on the result.
+  for (const Rates s : {Rates{100.0, 1.0}, Rates{512.0, 0.05}}) {
+    for (std::size_t n : {3u, 4u, 51u, 200u}) {
+      const std::size_t rest = std::max<std::size_t>(1, n / 10), before = 12, after = 4;
+      auto q = butterworth_highpass(s.fc, s.fs);
+      ASSERT_TRUE(q);
+      auto vd_end = [&](const std::vector<double>& ext) {  // ext = context before | segment | context after
+        const std::vector<double> a(ext.begin() + before, ext.end() - after);
+        double m_s = 0.0, m_e = 0.0;
+        for (std::size_t i = 0; i < before + rest; ++i) m_s += ext[i];
+        for (std::size_t i = before + n - rest; i < ext.size(); ++i) m_e += ext[i];
+        const std::vector<double> af = test::padded_filtfilt_levels(
+            *q, a, m_s / static_cast<double>(before + rest), m_e / static_cast<double>(rest + after), s.fs, s.fc);
+        std::vector<double> v(n);
+        cumulative_simpson(af, 1.0 / s.fs, v);
+        return v[n - 1];
+      };
+      EstimatorParams p;
+      p.fs = s.fs;
+      p.rest_window = rest;
+      p.ofi_fc = s.fc;
+      p.rest_context.before = before;
+      p.rest_context.after = after;
+      std::vector<double> fast(weight_count(n, p)), ext(fast.size(), 0.0);
+      ASSERT_TRUE(ofi_end_velocity_weights(n, p, fast));
+      double scale = 0.0;
+      for (double x : fast) scale = std::max(scale, std::abs(x));
+      for (std::size_t i = 0; i < ext.size(); ++i) {
+        ext[i] = 1.0;
+        ASSERT_NEAR(fast[i], vd_end(ext), 1e-9 * scale) << "n=" << n << " fc=" << s.fc << " i=" << i;
+        ext[i] = 0.0;
+      }
+      // The cache returns the same vector; the allowance is 3σ of it per global axis.
+      NoiseWeightCache cache;
+      auto cached = cache.ofi_end_velocity(n, p);
+      ASSERT_TRUE(cached);
+      EXPECT_EQ(std::vector<double>(cached->begin(), cached->end()), fast);
+      Mat3 rotation;
+      rotation << 0.0, 0.6, 0.8, 1.0, 0.0, 0.0, 0.0, 0.8, -0.6;
+      const Vec3 sigma(0.01, 0.02, 0.03), phi(0.1, 0.5, -0.2);
+      const Vec3 allowance = ofi_closure_allowance(fast, rotation, sigma, phi);
+      for (int l = 0; l < 3; ++l)
+        EXPECT_DOUBLE_EQ(allowance[l], 3.0 * predicted_noise_rotated(fast, rotation.row(l).transpose(), sigma, phi));
+      // An unknown σ on sensor axis y: no allowance on the global axes that see it (rows 0 and 2).
+      const Vec3 unknown = ofi_closure_allowance(fast, rotation, Vec3(0.01, NAN, 0.03), phi);
+      EXPECT_EQ(unknown, Vec3(0.0, allowance[1], 0.0));
     }
   }
 }
@@ -107,6 +178,12 @@ TEST(NoiseWeights, RejectsWhatEstimateRejects) {
   std::vector<double> c(10);
   EXPECT_FALSE(method_weights(Method::kCms, 1, p, false, std::span(c).first(1)));
   EXPECT_FALSE(method_weights(Method::kCms, 10, p, false, std::span(c).first(9)));  // wrong output size
+  p.rest_context.after = 2;
+  EXPECT_FALSE(method_weights(Method::kCms, 10, p, false, c));  // the context's samples are missing
+  std::vector<double> longer(12);
+  EXPECT_TRUE(method_weights(Method::kCms, 10, p, false, longer));
+  EXPECT_FALSE(ofi_end_velocity_weights(10, p, c));
+  p.rest_context.after = 0;
   p.rest_window = 11;
   EXPECT_FALSE(method_weights(Method::kDdi, 10, p, false, c));
   p.rest_window = 3;
@@ -149,6 +226,9 @@ TEST(NoiseWeights, RotatedNoiseCombinesIndependentAxes) {
   const double expected =
       std::sqrt(0.36 * std::pow(quadratic_form(c, 0.01, 0.2), 2) + 0.64 * std::pow(quadratic_form(c, 0.02, 0.7), 2));
   EXPECT_NEAR(predicted_noise_rotated(c, w, sigma, phi), expected, 1e-12 * expected);
+  // An axis that does not contribute may have unknown noise.
+  EXPECT_NEAR(predicted_noise_rotated(c, w, Vec3(0.01, NAN, 0.02), Vec3(0.2, NAN, 0.7)), expected, 1e-12 * expected);
+  EXPECT_TRUE(std::isnan(predicted_noise_rotated(c, Vec3(0.6, 0.1, 0.8), Vec3(0.01, NAN, 0.02), phi)));
 }
 
 TEST(NoiseWeightCache, ReturnsTheWeightsAndEvictsTheLeastRecentlyUsed) {
@@ -177,6 +257,13 @@ TEST(NoiseWeightCache, ReturnsTheWeightsAndEvictsTheLeastRecentlyUsed) {
   p.ofi_fc = 1.5;
   p.rest_window = 3;
   EXPECT_EQ(expect_weights(Method::kCms, 90, true), cms);
+  // The rest context sets the length of every method's vector; its means are not part of the key.
+  p.rest_context.before = 40;
+  auto with_context = cache.weights(Method::kCms, 90, p, false);
+  ASSERT_TRUE(with_context);
+  EXPECT_EQ(with_context->size(), 130u);
+  p.rest_context.before_mean = Vec3(1.0, 2.0, 3.0);
+  EXPECT_EQ(cache.weights(Method::kCms, 90, p, false)->data(), with_context->data());
 }
 
 TEST(NoiseWeightCache, ReportsErrorsWithoutCachingThem) {

@@ -122,6 +122,59 @@ TEST(OfiSearch, PicksTheSmallestGridCutoffThatCloses) {
   EXPECT_GT(std::abs(below.end), cfg.tol * below.peak);
 }
 
+TEST(OfiSearch, TheRestContextSetsThePaddingLevels) {
+  // The drifted stroke again, with rest context before and after it that continues the drift: the
+  // search pools the context into the padding levels, as estimate() does.
+  test::Stroke s;
+  s.fs = 200.0;
+  std::vector<Vec3> a = s.acceleration();
+  const double mid = 0.5 * static_cast<double>(a.size() - 1) / s.fs;
+  auto drift = [&](double t) { return 0.05 * std::pow(t - mid, 2); };
+  for (std::size_t k = 0; k < a.size(); ++k) a[k].z() += drift(static_cast<double>(k) / s.fs);
+  RestContext context;
+  context.before = 60;
+  context.after = 15;
+  for (std::size_t i = 1; i <= context.before; ++i)
+    context.before_mean.z() += drift(-static_cast<double>(i) / s.fs) / static_cast<double>(context.before);
+  for (std::size_t i = 0; i < context.after; ++i)
+    context.after_mean.z() += drift(static_cast<double>(a.size() + i) / s.fs) / static_cast<double>(context.after);
+  const std::size_t rest = s.margin_samples();
+  OfiConfig cfg;
+  cfg.cap_factor = 2.0;
+  EstimatorWorkspace ws(a.size());
+  auto found = ofi_search(a, s.fs, Axis::kZ, rest, cfg, 0.0, 0.0, ws, context);
+  ASSERT_TRUE(found);
+  ASSERT_TRUE(found->closed);
+  // Literally: the pooled window means as padding levels.
+  std::vector<double> z(a.size());
+  for (std::size_t k = 0; k < a.size(); ++k) z[k] = a[k].z();
+  double m_s = context.before * context.before_mean.z(), m_e = context.after * context.after_mean.z();
+  for (std::size_t k = 0; k < rest; ++k) m_s += z[k];
+  for (std::size_t k = a.size() - rest; k < a.size(); ++k) m_e += z[k];
+  m_s /= static_cast<double>(context.before + rest);
+  m_e /= static_cast<double>(rest + context.after);
+  auto closure = [&](double fc) {
+    auto q = butterworth_highpass(fc, s.fs);
+    std::vector<double> v(a.size());
+    cumulative_simpson(test::padded_filtfilt_levels(*q, z, m_s, m_e, s.fs, fc), 1.0 / s.fs, v);
+    double peak = 0.0;
+    for (double x : v) peak = std::max(peak, std::abs(x));
+    return Closure{v.back(), peak};
+  };
+  const std::vector<double> g = grid(cfg);
+  std::size_t index = 0;
+  while (index < g.size() && std::abs(g[index] - found->fc) > 1e-9 * found->fc) ++index;
+  ASSERT_LT(index, g.size());
+  ASSERT_GT(index, 0u);
+  const Closure at = closure(g[index]), below = closure(g[index - 1]);
+  EXPECT_LE(std::abs(at.end), cfg.tol * at.peak);
+  EXPECT_GT(std::abs(below.end), cfg.tol * below.peak);
+  // Without the context the levels, and here the choice, differ.
+  auto without = ofi_search(a, s.fs, Axis::kZ, rest, cfg, 0.0, 0.0, ws);
+  ASSERT_TRUE(without);
+  EXPECT_NE(without->fc, found->fc);
+}
+
 TEST(OfiSearch, NoiseAllowanceClosesEarlier) {
   // Same drifted stroke: a large enough rest noise makes 3·σv(T) exceed the residual velocity.
   test::Stroke s;
@@ -225,6 +278,13 @@ TEST(OfiSearch, RejectsBadInput) {
   std::vector<Vec3> bad = a;
   bad[40].x() = INFINITY;  // any axis: the calibration segment must be finite
   EXPECT_TRUE(fails(bad, s.fs, rest, good, 0.0, 0.0, ws));
+  RestContext context;
+  context.before = 10;
+  context.before_mean = Vec3(0.0, NAN, 0.0);
+  EXPECT_FALSE(ofi_search(a, s.fs, Axis::kZ, rest, good, 0.0, 0.0, ws, context));
+  context.before_mean = Vec3::Zero();
+  context.after = std::size_t{1} << 40;
+  EXPECT_FALSE(ofi_search(a, s.fs, Axis::kZ, rest, good, 0.0, 0.0, ws, context));
   EXPECT_FALSE(fails(a, s.fs, rest, good, 0.0, 0.0, ws));
 }
 

@@ -60,19 +60,16 @@ inline std::vector<double> lfilter(const Biquad& q, const std::vector<double>& x
   return y;
 }
 
-// filtfilt(b, a, padded, padlen=0) with the padding of METHODS.md built for real: L samples of the
-// mean of each end's rest window. Run in long double: over L = 51 200 samples with both poles near
-// z = 1 a double-precision run carries ~2e-8 relative error itself (more than the closed form).
-inline std::vector<double> padded_filtfilt(const Biquad& q, const std::vector<double>& x, std::size_t rest, double fs,
-                                           double fc) {
+// filtfilt(b, a, padded, padlen=0) over the segment padded with L samples of m_s before and of m_e
+// after (METHODS.md OFI step 1) — the padding built for real. Run in long double: over L = 51 200
+// samples with both poles near z = 1 a double-precision run carries ~2e-8 relative error itself
+// (more than the closed form).
+inline std::vector<double> padded_filtfilt_levels(const Biquad& q, const std::vector<double>& x, double level_s,
+                                                  double level_e, double fs, double fc) {
   using Real = long double;
   const auto pad = static_cast<std::size_t>(std::ceil(fs / fc));
   const std::size_t n = x.size();
-  Real m_s = 0.0, m_e = 0.0;
-  for (std::size_t k = 0; k < rest; ++k) m_s += x[k];
-  for (std::size_t k = n - rest; k < n; ++k) m_e += x[k];
-  m_s /= static_cast<Real>(rest);
-  m_e /= static_cast<Real>(rest);
+  const Real m_s = level_s, m_e = level_e;
   std::vector<Real> ext(pad, m_s);
   ext.insert(ext.end(), x.begin(), x.end());
   ext.insert(ext.end(), pad, m_e);
@@ -94,6 +91,16 @@ inline std::vector<double> padded_filtfilt(const Biquad& q, const std::vector<do
   return out;
 }
 
+// The same with the levels of METHODS.md: the mean of each end's rest window.
+inline std::vector<double> padded_filtfilt(const Biquad& q, const std::vector<double>& x, std::size_t rest, double fs,
+                                           double fc) {
+  const std::size_t n = x.size();
+  double m_s = 0.0, m_e = 0.0;
+  for (std::size_t k = 0; k < rest; ++k) m_s += x[k];
+  for (std::size_t k = n - rest; k < n; ++k) m_e += x[k];
+  return padded_filtfilt_levels(q, x, m_s / static_cast<double>(rest), m_e / static_cast<double>(rest), fs, fc);
+}
+
 // METHODS.md written out for one axis, with vectors and the public 1-D integration rules, as
 // slowly and literally as possible (OFI with the padding materialised).
 struct ReferenceParams {
@@ -102,6 +109,9 @@ struct ReferenceParams {
   double fc = 0.1;
   double close = 0.1;
   double beta = 0.1;
+  double allowance = 0.0;      // OFI: blend also when |vd(T)| ≤ allowance
+  std::vector<double> before;  // rest context: the samples just before the segment, in time order
+  std::vector<double> after;   // and just after it
 };
 
 struct ReferenceResult {
@@ -120,6 +130,17 @@ inline ReferenceResult reference_method(Method m, const std::vector<double>& a, 
     for (std::size_t k = from; k < from + count; ++k) s += x[k];
     return s / static_cast<double>(count);
   };
+  // The rest windows: the context before and the first `rest` samples; the last `rest` samples
+  // and the context after. Their values and times (t = k·h, k < 0 before the segment).
+  std::vector<double> start_values = p.before, start_times,
+                      end_values(a.end() - static_cast<std::ptrdiff_t>(p.rest), a.end()), end_times;
+  start_values.insert(start_values.end(), a.begin(), a.begin() + static_cast<std::ptrdiff_t>(p.rest));
+  end_values.insert(end_values.end(), p.after.begin(), p.after.end());
+  for (std::size_t i = 0; i < start_values.size(); ++i)
+    start_times.push_back((static_cast<double>(i) - static_cast<double>(p.before.size())) * h);
+  for (std::size_t i = 0; i < end_values.size(); ++i) end_times.push_back(static_cast<double>(n - p.rest + i) * h);
+  const double level_s = mean(start_values, 0, start_values.size());
+  const double level_e = mean(end_values, 0, end_values.size());
   ReferenceResult r;
   switch (m) {
     case Method::kCms:
@@ -145,8 +166,13 @@ inline ReferenceResult reference_method(Method m, const std::vector<double>& a, 
       break;
     }
     case Method::kDdi: {
-      const double a_s = mean(a, 0, p.rest), a_e = mean(a, n - p.rest, p.rest);
-      for (std::size_t k = 0; k < n; ++k) tmp[k] = a[k] - (a_s + (a_e - a_s) * t_over(k));
+      // The drift line through (t̄_s, a_s) and (t̄_e, a_e), t̄ the windows' mean times.
+      const double a_s = level_s, a_e = level_e;
+      const double t_s = mean(start_times, 0, start_times.size()), t_e = mean(end_times, 0, end_times.size());
+      for (std::size_t k = 0; k < n; ++k) {
+        const double t = static_cast<double>(k) * h;
+        tmp[k] = a[k] - (t_e > t_s ? a_s + (a_e - a_s) * (t - t_s) / (t_e - t_s) : a_s);
+      }
       cumulative_trapezoid(tmp, h, v);
       const double v_e = mean(v, n - p.rest, p.rest);
       for (std::size_t k = 0; k < n; ++k) tmp[k] = v[k] - v_e * t_over(k);
@@ -155,7 +181,7 @@ inline ReferenceResult reference_method(Method m, const std::vector<double>& a, 
     }
     case Method::kOfi: {
       auto q = butterworth_highpass(p.fc, p.fs);
-      const std::vector<double> af = padded_filtfilt(*q, a, p.rest, p.fs, p.fc);
+      const std::vector<double> af = padded_filtfilt_levels(*q, a, level_s, level_e, p.fs, p.fc);
       std::vector<double> vd(n), rev(n), srev(n), vr(n);
       cumulative_simpson(af, h, vd);
       for (std::size_t k = 0; k < n; ++k) rev[k] = af[n - 1 - k];
@@ -163,7 +189,7 @@ inline ReferenceResult reference_method(Method m, const std::vector<double>& a, 
       for (std::size_t k = 0; k < n; ++k) vr[k] = -srev[n - 1 - k];
       double peak = 0.0;
       for (double x : vd) peak = std::max(peak, std::abs(x));
-      r.blended = std::abs(vd[n - 1]) <= p.close * peak;
+      r.blended = std::abs(vd[n - 1]) <= std::max(p.close * peak, p.allowance);
       if (r.blended) {
         auto s = [&](double t) { return std::atan((2.0 * t - t_total) / (2.0 * p.beta * t_total)); };
         for (std::size_t k = 0; k < n; ++k) {

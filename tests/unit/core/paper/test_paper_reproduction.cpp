@@ -4,16 +4,14 @@
 // OFI cut-off from ofi_search on the first stroke). 50 strokes (25 up, 25 down) per experiment
 // and profile. Checks the paper's findings (METHODS.md "What the paper measured"): LRI errs by
 // 45–50 % of the distance on every experiment; MSI, OFI and DDI stay within 4.5 % RMS at 1.7 s
-// (Experiments 2 and 6) — where the sensor noise allows it: the target becomes 1.25 × the noise
-// model's prediction (core/estimate/noise.hpp, for each segment's N and OFI branch) when that is
-// larger, as for DDI and OFI on WR's 4 cm strokes. Prints the full table (docs/SEGMENTATION.md
-// reports it).
-#include <gtest/gtest.h>
-
+// (Experiments 2 and 6) on every profile. Also prints the noise model's prediction
+// (core/estimate/noise.hpp, for each segment's N, rest context and OFI branch) next to the
+// measured errors: the full table is in docs/SEGMENTATION.md.
 #include <Eigen/Geometry>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <gtest/gtest.h>
 
 #include "core/estimate/estimators.hpp"
 #include "core/estimate/noise.hpp"
@@ -31,8 +29,8 @@ constexpr std::array<Method, 5> kMethods = {Method::kCms, Method::kLri, Method::
 struct Stats {
   int strokes = 0;
   int saturated = 0;
-  std::array<double, 5> sum_abs{};  // Σ |error| / |D|
-  std::array<double, 5> sum_sq{};   // Σ (error / D)²
+  std::array<double, 5> sum_abs{};   // Σ |error| / |D|
+  std::array<double, 5> sum_sq{};    // Σ (error / D)²
   std::array<double, 5> sum_pred{};  // Σ (predicted noise / D)²
   double ofi_fc = 0.0;
   double mean_abs(std::size_t m) const { return sum_abs[m] / strokes; }
@@ -62,7 +60,7 @@ Stats run_experiment(const std::string& profile, int experiment) {
 
   Stats stats;
   std::optional<double> fc;
-  std::vector<double> weights(segmenter.capacity());
+  std::vector<double> weights(segmenter.capacity() + 2 * static_cast<std::size_t>(chain.fs));  // + rest context
   const auto& strokes = chain.scenario.strokes();
   std::size_t index = 0;
   for (std::size_t k = static_cast<std::size_t>(chain.fs); k < chain.samples.size(); ++k) {
@@ -76,7 +74,7 @@ Stats run_experiment(const std::string& profile, int experiment) {
     EXPECT_NEAR(seg.t_end, stroke.t_end + offset + 0.05, 0.05);
     if (!fc) {
       auto search = ofi_search(seg.acc, chain.fs, Axis::kZ, seg.rest_window, config.ofi, std::sqrt(var), phi_z,
-                               workspace);
+                               workspace, seg.context);
       EXPECT_TRUE(search) << search.error().message;
       if (!search) return stats;
       fc = search->fc;
@@ -85,9 +83,17 @@ Stats run_experiment(const std::string& profile, int experiment) {
     EstimatorParams params;
     params.fs = chain.fs;
     params.rest_window = seg.rest_window;
+    params.rest_context = seg.context;
     params.ofi_fc = *fc;
     params.ofi_close = config.ofi.close;
     params.ofi_beta = config.ofi.beta;
+    {
+      // OFI's closure allowance, as the pipeline computes it (core/pipeline/stream_pipeline.cpp).
+      const std::span<double> cv(weights.data(), weight_count(seg.acc.size(), params));
+      auto okv = ofi_end_velocity_weights(seg.acc.size(), params, cv);
+      EXPECT_TRUE(okv) << okv.error().message;
+      params.ofi_allowance = ofi_closure_allowance(cv, chain.orientation.rotation, sigma, phi);
+    }
     for (std::size_t m = 0; m < kMethods.size(); ++m) {
       auto est = estimate(kMethods[m], seg.acc, params, workspace);
       EXPECT_TRUE(est && est->finite);
@@ -95,8 +101,8 @@ Stats run_experiment(const std::string& profile, int experiment) {
       const double rel = (est->displacement.z() - stroke.distance) / std::abs(stroke.distance);
       stats.sum_abs[m] += std::abs(rel);
       stats.sum_sq[m] += rel * rel;
-      const std::span<double> c(weights.data(), seg.acc.size());
-      EXPECT_TRUE(method_weights(kMethods[m], c.size(), params, est->ofi_blended[2], c));
+      const std::span<double> c(weights.data(), weight_count(seg.acc.size(), params));
+      EXPECT_TRUE(method_weights(kMethods[m], seg.acc.size(), params, est->ofi_blended[2], c));
       const double predicted = predicted_noise_rotated(c, w, sigma, phi) / std::abs(stroke.distance);
       stats.sum_pred[m] += predicted * predicted;
     }
@@ -108,8 +114,9 @@ Stats run_experiment(const std::string& profile, int experiment) {
 }
 
 TEST(PaperReproduction, MotionExperiments) {
-  std::printf("profile exp  T(s) strokes sat  fc(Hz) | mean|err| %%: CMS    LRI    MSI    OFI    DDI"
-              " | RMS err %%:  CMS    LRI    MSI    OFI    DDI | predicted noise %%: MSI OFI DDI\n");
+  std::printf(
+      "profile exp  T(s) strokes sat  fc(Hz) | mean|err| %%: CMS    LRI    MSI    OFI    DDI"
+      " | RMS err %%:  CMS    LRI    MSI    OFI    DDI | predicted noise %%: MSI OFI DDI\n");
   for (const char* profile : {"xs", "ls", "wr"}) {
     for (int e = 1; e <= 8; ++e) {
       const Stats s = run_experiment(profile, e);
@@ -134,14 +141,9 @@ TEST(PaperReproduction, MotionExperiments) {
         EXPECT_LE(s.mean_abs(1), 0.50);
       }
       if (e == 2 || e == 6) {
-        for (std::size_t m : {2u, 3u, 4u}) {
-          const double target = std::max(0.045, 1.25 * s.predicted(m));
-          EXPECT_LE(s.rms(m), target) << method_name(kMethods[m]) << " predicted " << s.predicted(m);
-          if (s.rms(m) > 0.045) {
-            std::printf("  %s exp %d %s: RMS %.2f %% exceeds 4.5 %%; its noise alone is %.2f %%\n", profile, e,
-                        std::string(method_name(kMethods[m])).c_str(), 100 * s.rms(m), 100 * s.predicted(m));
-          }
-        }
+        // The paper's bound for the three main methods (issues 2 and 6): RMS ≤ 4.5 % at 1.7 s.
+        for (std::size_t m : {2u, 3u, 4u})
+          EXPECT_LE(s.rms(m), 0.045) << method_name(kMethods[m]) << " predicted " << s.predicted(m);
       }
     }
   }
