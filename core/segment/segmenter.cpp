@@ -28,6 +28,15 @@ constexpr double kDetectionGuard = 0.01;  // s
 // 4 cm strokes (predicted 6.2 % at 1.7 s; 3.6 % with this context).
 constexpr double kRestBefore = 1.0;  // s
 constexpr double kRestAfter = 0.05;  // s
+// The velocity integral's dead band applies to the mean of d over this window rather than to each
+// sample (docs/SEGMENTATION.md "velocity"). A mean of m samples has 1/sqrt(m) of white noise's σ, so
+// its band is still_sigma·σ/sqrt(m): on WR (σ ≈ 5 cm/s² with the paper-fit noise) the raw band,
+// 4σ ≈ 0.21 m/s², holds all of a 1 cm/s stroke's 0.2 m/s² pulses, the integral then sees only their
+// noisy tips and misses the end of about one stroke in 150; the 20 ms mean (10 samples at 512 Hz)
+// has a band of 1.26σ ≈ 0.066 m/s², above which lies 91 % of the pulse's area. 20 ms is short
+// against the paper's 0.1 s pulses and delays the integral by 10 ms, inside the end test's
+// guard + margin of stillness.
+constexpr double kVelocityWindow = 0.02;  // s
 // Smallest buffer: a stashed sample plus the next one, with room to spare (marks mode).
 constexpr std::size_t kMinCapacity = 4;
 
@@ -67,6 +76,8 @@ Segmenter::Segmenter(const SegmentationConfig& config, std::optional<double> ddi
   guard_n_ = samples_for(kDetectionGuard, fs);
   rest_before_n_ = samples_for(kRestBefore, fs);
   rest_after_n_ = samples_for(kRestAfter, fs);
+  smooth_.assign(std::max<std::size_t>(1, samples_for(kVelocityWindow, fs)), Vec3::Zero());
+  update_thresholds();
   const std::size_t capacity =
       std::max(kMinCapacity, std::min(kMaxCapacity, samples_for(config.max_segment_s, fs) + 1));
   window_n_ = std::max<std::size_t>(2, samples_for(config.window_s, fs) + 1);
@@ -85,6 +96,7 @@ void Segmenter::set_sigma(double sigma) {
 void Segmenter::update_thresholds() {
   onset_threshold_ = config_.onset_sigma * sigma_;
   still_threshold_ = config_.still_sigma * sigma_;
+  velocity_threshold_ = still_threshold_ / std::sqrt(static_cast<double>(std::max<std::size_t>(1, smooth_.size())));
   rest_limit_ = 2.0 * config_.rest_sigma * sigma_;
 }
 
@@ -96,11 +108,28 @@ void Segmenter::track_rest(const Vec3& acc) {
   rest_level_ += rest_gain_ * (acc - rest_level_);
 }
 
+void Segmenter::reset_velocity() {
+  velocity_ = Vec3::Zero();
+  std::fill(smooth_.begin(), smooth_.end(), Vec3::Zero());
+  smooth_sum_ = Vec3::Zero();
+  smooth_head_ = 0;
+}
+
 void Segmenter::integrate(const Vec3& acc) {
-  // Dead-band integral: components inside the still band are rest noise or bias, not motion.
+  // Dead-band integral of the running mean of d (kVelocityWindow; the ring starts from zeros, the
+  // rest before the segment): components inside the band are rest noise or bias, not motion.
+  // The running sum is rebuilt from the ring at every wrap, so rounding cannot accumulate.
   const Vec3 d = acc - rest_level_;
+  smooth_sum_ += d - smooth_[smooth_head_];
+  smooth_[smooth_head_] = d;
+  if (++smooth_head_ == smooth_.size()) {
+    smooth_head_ = 0;
+    smooth_sum_ = Vec3::Zero();
+    for (const Vec3& x : smooth_) smooth_sum_ += x;
+  }
+  const Vec3 mean = smooth_sum_ / static_cast<double>(smooth_.size());
   for (int a = 0; a < 3; ++a) {
-    if (std::abs(d[a]) > still_threshold_) velocity_[a] += h_ * d[a];
+    if (std::abs(mean[a]) > velocity_threshold_) velocity_[a] += h_ * mean[a];
   }
 }
 
@@ -226,7 +255,7 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
       count_ = 0;
       quality_ = 0;
       lost_ = 0;
-      velocity_ = Vec3::Zero();
+      reset_velocity();
       peak_speed_ = 0.0;
       still_run_ = 0;
       for (std::size_t i = take; i-- > 0;) {
@@ -394,7 +423,7 @@ SegmentEvent Segmenter::flush_lost() {
   history_fill_ = 0;
   still_run_ = 0;
   rest_run_ = 0;
-  velocity_ = Vec3::Zero();
+  reset_velocity();
   peak_velocity_ = Vec3::Zero();
   pending_lost_ = 0;
   return event;

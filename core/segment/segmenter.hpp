@@ -8,15 +8,15 @@
 // a noise tail); motion *starts* at the first sample with some |d_i| >
 // onset_sigma·σ, back-dated to the start of the run of non-still samples leading to it, and the
 // segment opens margin_s earlier (plus a 10 ms guard for the part of the pulse inside the still
-// band, so the rest windows hold rest only). Velocity is tracked by a dead-band integral (components below
-// the still threshold are not integrated, so noise and small bias do not accumulate through long
-// constant-velocity phases). Motion has *ended* once margin_s of consecutive still samples follow
-// it while |v| ≤ end_velocity_fraction·peak|v| or v points against its direction at the peak
-// (a clipped pulse makes the integral overshoot zero); the segment then closes, margin_s (plus the
-// guard) after the last moving sample. A candidate whose peak speed stays below min_speed is discarded as noise. The
-// rest level follows the data slowly between segments, so bias drift does not trigger motion.
-// Segments never exceed max_segment_s: a longer one is closed with too_long, and motion mode then
-// waits for stillness before looking for the next onset.
+// band, so the rest windows hold rest only). Velocity is tracked by a dead-band integral of d's 20 ms
+// running mean (components of the mean inside its band, still_sigma·σ/sqrt(samples), are not
+// integrated, so noise and small bias do not accumulate through long constant-velocity phases). Motion has *ended* once
+// margin_s of consecutive still samples follow it while |v| ≤ end_velocity_fraction·peak|v| or v points against its
+// direction at the peak (a clipped pulse makes the integral overshoot zero); the segment then closes, margin_s (plus
+// the guard) after the last moving sample. A candidate whose peak speed stays below min_speed is discarded as noise.
+// The rest level follows the data slowly between segments, so bias drift does not trigger motion. Segments never exceed
+// max_segment_s: a longer one is closed with too_long, and motion mode then waits for stillness before looking for the
+// next onset.
 //
 // Fixed mode: consecutive windows of round(window_s·fs) + 1 samples (duration window_s).
 // Marks mode: a mark at device time t closes the running segment before the first sample with
@@ -116,6 +116,7 @@ class Segmenter {
   void track_rest(const Vec3& acc);
   void count_still(double dev);
   void integrate(const Vec3& acc);
+  void reset_velocity();
   void remember(const MotionSample& s, std::size_t still_run);
   void update_thresholds();
 
@@ -139,6 +140,7 @@ class Segmenter {
   std::size_t window_n_ = 0;       // fixed mode
   double onset_threshold_ = 0.0;
   double still_threshold_ = 0.0;
+  double velocity_threshold_ = 0.0;  // dead band of the velocity integral's running mean
   double rest_limit_ = 0.0;
   double rest_gain_ = 0.0;  // per-sample gain of the rest-level tracker
 
@@ -152,7 +154,10 @@ class Segmenter {
 
   // Motion detection.
   Vec3 rest_level_ = Vec3::Zero();
-  Vec3 velocity_ = Vec3::Zero();       // dead-band integral of d
+  Vec3 velocity_ = Vec3::Zero();  // dead-band integral of the running mean of d
+  std::vector<Vec3> smooth_;      // ring of the latest d, kVelocityWindow long
+  Vec3 smooth_sum_ = Vec3::Zero();
+  std::size_t smooth_head_ = 0;
   Vec3 peak_velocity_ = Vec3::Zero();  // velocity_ when its norm peaked
   double peak_speed_ = 0.0;
   std::size_t still_run_ = 0;  // consecutive still samples

@@ -72,6 +72,92 @@ TEST(SegmenterChain, OneSegmentPerStrokeOnEveryExperimentAndProfile) {
   }
 }
 
+// The paper-fit noise levels (core/sim/paper_fit.hpp; what `gaitctl reproduce` runs): WR's white
+// noise is 1.32 × the datasheet's, σ ≈ 5 cm/s², so the still band 4σ ≈ 0.21 m/s² holds all of a
+// 1 cm/s stroke's 0.2 m/s² pulses. With a per-sample dead band the velocity integral saw only their
+// noisy tips and missed the end of about one Experiment 1 stroke in 150 (2 of these 30 seeds); the
+// band on the 20 ms running mean sees the pulses. Every stroke, looped three times, is found once.
+TEST(SegmenterChain, OneSegmentPerStrokeWithPaperFitNoise) {
+  const SegmentationConfig config;
+  for (const char* profile : {"xs:paper-fit", "ls:paper-fit", "wr:paper-fit"}) {
+    for (int e = 1; e <= 8; ++e) {
+      const bool hardest = std::string(profile) == "wr:paper-fit" && e == 1;
+      for (std::uint64_t seed = 1; seed <= (hardest ? 30u : 2u); ++seed) {
+        ChainOptions opt;
+        opt.profile = profile;
+        opt.scenario = "paper:exp" + std::to_string(e);
+        opt.mounting = seed % 2 ? kTilted : Mat3::Identity();
+        opt.seed = seed;
+        opt.repeat = true;
+        const double period = sim::Scenario::parse(opt.scenario)->period();
+        opt.duration = 3 * period;
+        const test::Chain chain = run_chain(opt);
+        Segmenter seg(config, std::nullopt, chain.fs, chain.sigma);
+        const auto run = segment_all(seg, chain.samples, calib_samples(chain));
+        const auto& strokes = chain.scenario.strokes();
+        SCOPED_TRACE(std::string(profile) + " exp " + std::to_string(e) + " seed " + std::to_string(seed));
+        ASSERT_EQ(run.closed.size(), 3 * strokes.size());
+        EXPECT_EQ(run.discarded, 0);
+        for (std::size_t i = 0; i < run.closed.size(); ++i) {
+          const auto& s = run.closed[i];
+          const auto& st = strokes[i % strokes.size()];
+          const double offset = static_cast<double>(i / strokes.size()) * period;
+          EXPECT_NEAR(s.t_start, st.t_start + offset - config.margin_s, 0.05) << i;
+          EXPECT_NEAR(s.t_end, st.t_end + offset + config.margin_s, 0.05) << i;
+          EXPECT_EQ(s.quality & kQualityTooLong, 0u) << i;
+        }
+      }
+    }
+  }
+}
+
+// The rest context of a motion segment (METHODS.md DDI): the still run before it, at most 1 s, and
+// the 0.05 s of stillness after it, as counts and means of exactly those samples of the stream; the
+// segment itself (its samples, t_start, t_end) is what it would be without them.
+TEST(SegmenterChain, RestContextIsTheStillnessAroundTheSegment) {
+  ChainOptions opt;
+  opt.profile = "wr";
+  opt.scenario = "paper:exp2";
+  opt.mounting = kTilted;
+  opt.repeat = true;
+  opt.duration = 2 * sim::Scenario::parse(opt.scenario)->period();
+  const test::Chain chain = run_chain(opt);
+  const SegmentationConfig config;
+  Segmenter seg(config, std::nullopt, chain.fs, chain.sigma);
+  const auto margin = static_cast<std::size_t>(std::llround(config.margin_s * chain.fs));
+  const auto one_second = static_cast<std::size_t>(std::llround(chain.fs));
+  int closed = 0;
+  for (std::size_t k = calib_samples(chain); k < chain.samples.size(); ++k) {
+    if (seg.push(chain.samples[k]) != SegmentEvent::kClosed) continue;
+    const ClosedSegment& c = seg.closed();
+    ++closed;
+    // The segment's first sample in the stream, and its samples unchanged.
+    std::size_t first = 0;
+    while (chain.samples[first].t < c.t_start) ++first;
+    ASSERT_EQ(chain.samples[first].t, c.t_start);
+    const std::size_t last = first + c.acc.size() - 1;
+    ASSERT_EQ(chain.samples[last].t, c.t_end);
+    for (std::size_t i = 0; i < c.acc.size(); ++i) ASSERT_EQ(c.acc[i], chain.samples[first + i].acc);
+    // It closes once the rest after it is collected: the sample just pushed is the last of it.
+    EXPECT_EQ(c.context.after, margin);
+    EXPECT_EQ(k, last + c.context.after);
+    Vec3 after = Vec3::Zero();
+    for (std::size_t i = 1; i <= c.context.after; ++i) after += chain.samples[last + i].acc;
+    EXPECT_TRUE(c.context.after_mean.isApprox(after / static_cast<double>(c.context.after), 1e-12));
+    // Before: the first segment follows the calibration second (the segmenter saw only what was
+    // pushed); later ones have the whole second of rest between strokes.
+    ASSERT_GT(c.context.before, 0u);
+    EXPECT_LE(c.context.before, one_second);
+    if (closed > 1) {
+      EXPECT_EQ(c.context.before, one_second);
+    }
+    Vec3 before = Vec3::Zero();
+    for (std::size_t i = 1; i <= c.context.before; ++i) before += chain.samples[first - i].acc;
+    EXPECT_TRUE(c.context.before_mean.isApprox(before / static_cast<double>(c.context.before), 1e-12));
+  }
+  EXPECT_EQ(closed, 4);
+}
+
 // The whole paper scenario, looped twice: 16 strokes per period, each found once.
 TEST(SegmenterChain, PaperScenarioRepeated) {
   for (const char* profile : {"xs", "ls", "wr"}) {
@@ -356,7 +442,7 @@ TEST(Segmenter, GapsAndNonFiniteSamples) {
   samples[50].lost_before = 3;   // inside window 1
   samples[101].lost_before = 2;  // first sample of window 2: outside
   samples[250].acc.x() = std::nan("");
-  samples[250].lost_before = 1;  // refused: 1 + 1 lost before sample 251
+  samples[250].lost_before = 1;         // refused: 1 + 1 lost before sample 251
   samples[270].acc.z() = std::nan("");  // NaN on another axis (Eigen's maxCoeff may skip it)
   samples[330].acc.z() = 1e300;         // beyond any accelerometer: refused too
   const auto run = segment_all(seg, samples, 0, true);
