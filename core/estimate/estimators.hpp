@@ -23,7 +23,7 @@ struct EstimatorParams {
   double ofi_fc = 0.05;    // Hz, OFI high-pass cut-off (from the calibration search)
   double ofi_close = 0.1;  // blend when |vd(T)| ≤ max(close·max|vd|, allowance)
   double ofi_beta = 0.1;   // arctangent blend steepness
-  // OFI, per axis (m/s): the noise allowance of the closure test, 3·σv(T) of the direct-branch
+  // OFI, per axis (m/s): the noise allowance of the closure test, 4·σv(T) of the direct-branch
   // velocity (ofi_closure_allowance() in noise.hpp). 0: the tolerance alone decides.
   Vec3 ofi_allowance = Vec3::Zero();
 };

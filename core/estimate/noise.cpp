@@ -190,7 +190,7 @@ Vec3 ofi_closure_allowance(std::span<const double> c, const Mat3& rotation, cons
   for (int l = 0; l < 3; ++l) {
     const double s = predicted_noise_rotated(c, rotation.row(l).transpose(), sigma, phi);
     // Unusable noise parameters (NaN): no allowance, the tolerance alone decides.
-    allowance[l] = s >= 0.0 ? kOfiClosureSigmas * s : 0.0;
+    allowance[l] = s >= 0.0 ? kOfiBlendSigmas * s : 0.0;
   }
   return allowance;
 }

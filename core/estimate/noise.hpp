@@ -15,15 +15,20 @@ namespace gaitd::core {
 Expected<void> method_weights(Method method, std::size_t n, const EstimatorParams& params, bool ofi_blended,
                               std::span<double> c);
 
-// The σ multiple of OFI's closure tests (METHODS.md OFI steps 2 and 3): a velocity "closes" when it
-// returns to its initial value within the tolerance or within 3·σv(T) of its own noise.
+// The σ multiples of OFI's closure tests (METHODS.md OFI steps 2 and 3): a velocity "closes" when it
+// returns to its initial value within the tolerance or within k·σv(T) of its own noise. The cut-off
+// search uses 3σ: wrongly rejecting a candidate only moves fc one grid step up. The blend uses 4σ:
+// wrongly taking the direct branch on a segment that closed (3σ: 0.27 % of them, 13 of 3 208 in
+// the reproduction) multiplies its error by the direct branch's noise (3–4× on WR at 1.7 s), while
+// blending a velocity that misses closure by less than 4σv(T) costs no more than that noise.
 inline constexpr double kOfiClosureSigmas = 3.0;
+inline constexpr double kOfiBlendSigmas = 4.0;
 
 // The weights of OFI's direct-branch end velocity vd(T) = S(HP(a))[N−1] (one axis; the same
 // samples as method_weights), for its predicted noise σv(T).
 Expected<void> ofi_end_velocity_weights(std::size_t n, const EstimatorParams& params, std::span<double> c);
 
-// OFI's closure allowance per global axis (EstimatorParams::ofi_allowance): kOfiClosureSigmas·σv(T)
+// OFI's closure allowance per global axis (EstimatorParams::ofi_allowance): kOfiBlendSigmas·σv(T)
 // with c the weights of vd(T), for sensor-axis noise (σ, φ) seen through the sensor→global rotation
 // (global axis l mixes the sensor axes with row l of `rotation`). An axis whose noise cannot be
 // predicted (σ < 0 or NaN, |φ| ≥ 1) gets 0.

@@ -275,7 +275,7 @@ void StreamPipeline::estimate_segment(const ClosedSegment& segment, SegmentResul
     if (method == Method::kOfi) {
       if (!ofi_fc_) continue;  // no cut-off yet: OFI waits for its calibration segment
       params.ofi_fc = *ofi_fc_;
-      // The closure test's noise allowance, 3·σv(T) per global axis (METHODS.md OFI step 3).
+      // The closure test's noise allowance, 4·σv(T) per global axis (METHODS.md OFI step 3).
       auto cv = noise_cache_.ofi_end_velocity(segment.acc.size(), params);
       if (!cv) continue;
       params.ofi_allowance = ofi_closure_allowance(*cv, orientation_.rotation, sigma_, phi_);

@@ -25,9 +25,17 @@ constexpr double kDetectionGuard = 0.01;  // s
 // the still run that precedes the segment, and kRestAfter of stillness collected after its end
 // before it closes (the latency this adds). DDI and OFI average them with the segment's own
 // margins: with the margins alone, the noise of those 0.05 s means dominates DDI's error on WR's
-// 4 cm strokes (predicted 6.2 % at 1.7 s; 3.6 % with this context).
+// 4 cm strokes (noise model at 1.7 s with the paper-fit noise: 8.6 %; 4.8 % with 1 s before and
+// 0.05 s after; 4.5 % with 1 s before and 0.1 s after, MSI's being 3.8 %). Rest before costs
+// only memory (the history ring); rest after costs latency, 0.1 s. More before would help (2 s
+// before and 0.1 s after: 4.2 %) but stops saturating on the paper's 2 s rests, so repeated
+// strokes no longer share noise weights.
 constexpr double kRestBefore = 1.0;  // s
-constexpr double kRestAfter = 0.05;  // s
+constexpr double kRestAfter = 0.1;   // s
+// The rest before is taken in whole blocks of this length (when there is at least one): the still
+// run before a stroke varies by a few samples, and equal context lengths let the segments of a
+// repeated movement share their noise weights (NoiseWeightCache: no recomputation, no allocation).
+constexpr double kRestBlock = 0.25;  // s
 // The velocity integral's dead band applies to the mean of d over this window rather than to each
 // sample (docs/SEGMENTATION.md "velocity"). A mean of m samples has 1/sqrt(m) of white noise's σ, so
 // its band is still_sigma·σ/sqrt(m): on WR (σ ≈ 5 cm/s² with the paper-fit noise) the raw band,
@@ -76,6 +84,7 @@ Segmenter::Segmenter(const SegmentationConfig& config, std::optional<double> ddi
   guard_n_ = samples_for(kDetectionGuard, fs);
   rest_before_n_ = samples_for(kRestBefore, fs);
   rest_after_n_ = samples_for(kRestAfter, fs);
+  rest_block_n_ = std::max<std::size_t>(1, samples_for(kRestBlock, fs));
   smooth_.assign(std::max<std::size_t>(1, samples_for(kVelocityWindow, fs)), Vec3::Zero());
   update_thresholds();
   const std::size_t capacity =
@@ -267,7 +276,8 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
       // with it (no gap in between), at most rest_before_n_ samples.
       context_ = RestContext{};
       if (take >= 1 && take < history_fill_ && back(take - 1).lost_before == 0) {
-        const std::size_t p = std::min({rest_before_n_, history_fill_ - take, back(take).still_run});
+        std::size_t p = std::min({rest_before_n_, history_fill_ - take, back(take).still_run});
+        if (p >= rest_block_n_) p -= p % rest_block_n_;
         Vec3 sum = Vec3::Zero();
         for (std::size_t i = 0; i < p; ++i) sum += back(take + i).acc;
         context_.before = p;

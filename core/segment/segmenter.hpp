@@ -137,6 +137,7 @@ class Segmenter {
   std::size_t guard_n_ = 0;        // kDetectionGuard in samples
   std::size_t rest_before_n_ = 0;  // most rest samples taken from before a segment
   std::size_t rest_after_n_ = 0;   // rest samples collected after a segment before it closes
+  std::size_t rest_block_n_ = 1;   // the rest before is a whole number of these (when ≥ 1 block)
   std::size_t window_n_ = 0;       // fixed mode
   double onset_threshold_ = 0.0;
   double still_threshold_ = 0.0;

@@ -12,7 +12,7 @@
 // noise_y,noise_z]" with every number printed round-trip exact (%.17g). --noise adds the predicted
 // 1-σ error of each axis for white-to-AR(1) noise r[j] = σ²·φ^|j| in every sample read (context
 // included), from the weights of the branch the estimator took. OFI's closure allowance is
-// --ofi-allowance on every axis, or with --ofi-noise-allowance 3·σv(T) for the --noise model, as the
+// --ofi-allowance on every axis, or with --ofi-noise-allowance 4·σv(T) for the --noise model, as the
 // pipeline computes it (then printed first as "ofi_allowance,ax,ay,az").
 // Exit codes: 0 ok, 2 usage, 3 unreadable input (the message names the line).
 #include <CLI/CLI.hpp>
@@ -76,7 +76,7 @@ int run(int argc, char** argv) {
       ->delimiter(',')
       ->expected(2);
   auto* fixed = app.add_option("--ofi-allowance", allowance, "OFI closure allowance on every axis, m/s");
-  app.add_flag("--ofi-noise-allowance", noise_allowance, "OFI closure allowance 3·σv(T) from --noise")->excludes(fixed);
+  app.add_flag("--ofi-noise-allowance", noise_allowance, "OFI closure allowance 4·σv(T) from --noise")->excludes(fixed);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

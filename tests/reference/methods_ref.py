@@ -197,7 +197,7 @@ def profile_noise(density_ug, bandwidth, fs):
 class Case:
     """A segment of n samples with p rest-context samples before and q after (rows of `a`: p + n + q,
     N×3), its parameters, the noise model (sigma, phi) or None, and whether OFI's closure allowance
-    is 3·σv(T) of that noise (METHODS.md OFI step 3) rather than 0."""
+    is 4·σv(T) of that noise (METHODS.md OFI step 3) rather than 0."""
 
     def __init__(self, label, a, fs, rest, fc, noise, p=0, q=0, noise_allowance=False):
         self.label, self.a, self.fs, self.rest, self.fc, self.noise = label, a, fs, rest, fc, noise
@@ -303,8 +303,8 @@ def main():
         T = (n - 1) / fs
         allowance = 0.0
         if case.noise_allowance:
-            # 3·σv(T) of the direct-branch end velocity, from its impulse-response weights.
-            allowance = 3.0 * quadratic_noise(impulse_weights("ofi_vd", n, fs, rest, fc, 0.1, False, p, q), *noise)
+            # 4·σv(T) of the direct-branch end velocity, from its impulse-response weights.
+            allowance = 4.0 * quadratic_noise(impulse_weights("ofi_vd", n, fs, rest, fc, 0.1, False, p, q), *noise)
             for axis in range(3):
                 aerr = abs(rows["ofi_allowance"][axis] - allowance) / allowance
                 worst_noise = max(worst_noise, aerr)

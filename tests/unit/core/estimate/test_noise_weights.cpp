@@ -123,7 +123,7 @@ TEST(NoiseWeights, OfiEndVelocityWeightsAreTheImpulseResponseOfVdT) {
         ASSERT_NEAR(fast[i], vd_end(ext), 1e-9 * scale) << "n=" << n << " fc=" << s.fc << " i=" << i;
         ext[i] = 0.0;
       }
-      // The cache returns the same vector; the allowance is 3σ of it per global axis.
+      // The cache returns the same vector; the allowance is 4σ of it per global axis.
       NoiseWeightCache cache;
       auto cached = cache.ofi_end_velocity(n, p);
       ASSERT_TRUE(cached);
@@ -133,7 +133,7 @@ TEST(NoiseWeights, OfiEndVelocityWeightsAreTheImpulseResponseOfVdT) {
       const Vec3 sigma(0.01, 0.02, 0.03), phi(0.1, 0.5, -0.2);
       const Vec3 allowance = ofi_closure_allowance(fast, rotation, sigma, phi);
       for (int l = 0; l < 3; ++l)
-        EXPECT_DOUBLE_EQ(allowance[l], 3.0 * predicted_noise_rotated(fast, rotation.row(l).transpose(), sigma, phi));
+        EXPECT_DOUBLE_EQ(allowance[l], 4.0 * predicted_noise_rotated(fast, rotation.row(l).transpose(), sigma, phi));
       // An unknown σ on sensor axis y: no allowance on the global axes that see it (rows 0 and 2).
       const Vec3 unknown = ofi_closure_allowance(fast, rotation, Vec3(0.01, NAN, 0.03), phi);
       EXPECT_EQ(unknown, Vec3(0.0, allowance[1], 0.0));

@@ -60,7 +60,7 @@ Stats run_experiment(const std::string& profile, int experiment) {
 
   Stats stats;
   std::optional<double> fc;
-  std::vector<double> weights(segmenter.capacity() + 2 * static_cast<std::size_t>(chain.fs));  // + rest context
+  std::vector<double> weights(segmenter.capacity() + 3 * static_cast<std::size_t>(chain.fs));  // + rest context ≤ 2.1 s
   const auto& strokes = chain.scenario.strokes();
   std::size_t index = 0;
   for (std::size_t k = static_cast<std::size_t>(chain.fs); k < chain.samples.size(); ++k) {

@@ -112,7 +112,7 @@ TEST(SegmenterChain, OneSegmentPerStrokeWithPaperFitNoise) {
 }
 
 // The rest context of a motion segment (METHODS.md DDI): the still run before it, at most 1 s, and
-// the 0.05 s of stillness after it, as counts and means of exactly those samples of the stream; the
+// the 0.1 s of stillness after it, as counts and means of exactly those samples of the stream; the
 // segment itself (its samples, t_start, t_end) is what it would be without them.
 TEST(SegmenterChain, RestContextIsTheStillnessAroundTheSegment) {
   ChainOptions opt;
@@ -124,8 +124,9 @@ TEST(SegmenterChain, RestContextIsTheStillnessAroundTheSegment) {
   const test::Chain chain = run_chain(opt);
   const SegmentationConfig config;
   Segmenter seg(config, std::nullopt, chain.fs, chain.sigma);
-  const auto margin = static_cast<std::size_t>(std::llround(config.margin_s * chain.fs));
   const auto one_second = static_cast<std::size_t>(std::llround(chain.fs));
+  const auto block = static_cast<std::size_t>(std::llround(0.25 * chain.fs));
+  const auto after_n = static_cast<std::size_t>(std::llround(0.1 * chain.fs));
   int closed = 0;
   for (std::size_t k = calib_samples(chain); k < chain.samples.size(); ++k) {
     if (seg.push(chain.samples[k]) != SegmentEvent::kClosed) continue;
@@ -139,18 +140,16 @@ TEST(SegmenterChain, RestContextIsTheStillnessAroundTheSegment) {
     ASSERT_EQ(chain.samples[last].t, c.t_end);
     for (std::size_t i = 0; i < c.acc.size(); ++i) ASSERT_EQ(c.acc[i], chain.samples[first + i].acc);
     // It closes once the rest after it is collected: the sample just pushed is the last of it.
-    EXPECT_EQ(c.context.after, margin);
+    EXPECT_EQ(c.context.after, after_n);
     EXPECT_EQ(k, last + c.context.after);
     Vec3 after = Vec3::Zero();
     for (std::size_t i = 1; i <= c.context.after; ++i) after += chain.samples[last + i].acc;
     EXPECT_TRUE(c.context.after_mean.isApprox(after / static_cast<double>(c.context.after), 1e-12));
-    // Before: the first segment follows the calibration second (the segmenter saw only what was
-    // pushed); later ones have the whole second of rest between strokes.
-    ASSERT_GT(c.context.before, 0u);
-    EXPECT_LE(c.context.before, one_second);
-    if (closed > 1) {
-      EXPECT_EQ(c.context.before, one_second);
-    }
+    // Before: whole 0.25 s blocks of the still run, at most 1 s. The first segment follows the
+    // calibration second (the segmenter saw only what was pushed: 1.5 s of rest less margin and
+    // guard), later ones the 2 s of rest between strokes: the whole second each time.
+    EXPECT_EQ(c.context.before % block, 0u);
+    EXPECT_EQ(c.context.before, one_second) << "segment " << closed;
     Vec3 before = Vec3::Zero();
     for (std::size_t i = 1; i <= c.context.before; ++i) before += chain.samples[first - i].acc;
     EXPECT_TRUE(c.context.before_mean.isApprox(before / static_cast<double>(c.context.before), 1e-12));
