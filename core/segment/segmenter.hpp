@@ -8,15 +8,15 @@
 // a noise tail); motion *starts* at the first sample with some |d_i| >
 // onset_sigma·σ, back-dated to the start of the run of non-still samples leading to it, and the
 // segment opens margin_s earlier (plus a 10 ms guard for the part of the pulse inside the still
-// band, so the rest windows hold rest only). Velocity is tracked by a dead-band integral (components below
-// the still threshold are not integrated, so noise and small bias do not accumulate through long
-// constant-velocity phases). Motion has *ended* once margin_s of consecutive still samples follow
-// it while |v| ≤ end_velocity_fraction·peak|v| or v points against its direction at the peak
-// (a clipped pulse makes the integral overshoot zero); the segment then closes, margin_s (plus the
-// guard) after the last moving sample. A candidate whose peak speed stays below min_speed is discarded as noise. The
-// rest level follows the data slowly between segments, so bias drift does not trigger motion.
-// Segments never exceed max_segment_s: a longer one is closed with too_long, and motion mode then
-// waits for stillness before looking for the next onset.
+// band, so the rest windows hold rest only). Velocity is tracked by a dead-band integral of d's 20 ms
+// running mean (components of the mean inside its band, still_sigma·σ/sqrt(samples), are not
+// integrated, so noise and small bias do not accumulate through long constant-velocity phases). Motion has *ended* once
+// margin_s of consecutive still samples follow it while |v| ≤ end_velocity_fraction·peak|v| or v points against its
+// direction at the peak (a clipped pulse makes the integral overshoot zero); the segment then closes, margin_s (plus
+// the guard) after the last moving sample. A candidate whose peak speed stays below min_speed is discarded as noise.
+// The rest level follows the data slowly between segments, so bias drift does not trigger motion. Segments never exceed
+// max_segment_s: a longer one is closed with too_long, and motion mode then waits for stillness before looking for the
+// next onset.
 //
 // Fixed mode: consecutive windows of round(window_s·fs) + 1 samples (duration window_s).
 // Marks mode: a mark at device time t closes the running segment before the first sample with
@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "core/config.hpp"
+#include "core/estimate/rest_context.hpp"
 #include "core/types.hpp"
 
 namespace gaitd::core {
@@ -54,6 +55,9 @@ struct ClosedSegment {
   std::uint32_t quality = 0;  // QualityFlag bits set by segmentation (gap, saturated, too_long, not_at_rest)
   std::uint32_t lost_samples = 0;
   std::size_t rest_window = 1;  // n for DDI/OFI: margin (motion) or 10 % (fixed, marks), or ddi_window_s
+  // motion mode: the rest just before and just after `acc`, which extends DDI's and OFI's rest
+  // windows (EstimatorParams::rest_context). Empty in the other modes.
+  RestContext context;
 };
 
 class Segmenter {
@@ -92,12 +96,13 @@ class Segmenter {
   static constexpr std::size_t kMaxPendingMarks = 16;
 
  private:
-  enum class State : std::uint8_t { kIdle, kMotion, kWaitStill, kWindow };
+  enum class State : std::uint8_t { kIdle, kMotion, kRestAfter, kWaitStill, kWindow };
   struct HistorySample {
     double t = 0.0;
     Vec3 acc = Vec3::Zero();
     std::uint32_t lost_before = 0;
     bool saturated = false;
+    std::size_t still_run = 0;  // consecutive still samples (without a gap) ending with this one
   };
 
   SegmentEvent push_motion(const MotionSample& s);
@@ -111,7 +116,8 @@ class Segmenter {
   void track_rest(const Vec3& acc);
   void count_still(double dev);
   void integrate(const Vec3& acc);
-  void remember(const MotionSample& s);
+  void reset_velocity();
+  void remember(const MotionSample& s, std::size_t still_run);
   void update_thresholds();
 
   SegmentationConfig config_;
@@ -128,10 +134,14 @@ class Segmenter {
   double h_ = 0.0;
   std::size_t margin_n_ = 0;
   std::size_t backtrack_n_ = 0;
-  std::size_t guard_n_ = 0;   // kDetectionGuard in samples
-  std::size_t window_n_ = 0;  // fixed mode
+  std::size_t guard_n_ = 0;        // kDetectionGuard in samples
+  std::size_t rest_before_n_ = 0;  // most rest samples taken from before a segment
+  std::size_t rest_after_n_ = 0;   // rest samples collected after a segment before it closes
+  std::size_t rest_block_n_ = 1;   // the rest before is a whole number of these (when ≥ 1 block)
+  std::size_t window_n_ = 0;       // fixed mode
   double onset_threshold_ = 0.0;
   double still_threshold_ = 0.0;
+  double velocity_threshold_ = 0.0;  // dead band of the velocity integral's running mean
   double rest_limit_ = 0.0;
   double rest_gain_ = 0.0;  // per-sample gain of the rest-level tracker
 
@@ -145,10 +155,16 @@ class Segmenter {
 
   // Motion detection.
   Vec3 rest_level_ = Vec3::Zero();
-  Vec3 velocity_ = Vec3::Zero();       // dead-band integral of d
+  Vec3 velocity_ = Vec3::Zero();  // dead-band integral of the running mean of d
+  std::vector<Vec3> smooth_;      // ring of the latest d, kVelocityWindow long
+  Vec3 smooth_sum_ = Vec3::Zero();
+  std::size_t smooth_head_ = 0;
   Vec3 peak_velocity_ = Vec3::Zero();  // velocity_ when its norm peaked
   double peak_speed_ = 0.0;
   std::size_t still_run_ = 0;  // consecutive still samples
+  std::size_t rest_run_ = 0;   // the same, restarted by a gap
+  RestContext context_;        // of the open segment
+  Vec3 after_sum_ = Vec3::Zero();
   bool previous_non_still_ = false;
   std::vector<HistorySample> history_;  // ring of the latest samples, for the pre-onset margin
   std::size_t history_head_ = 0;        // next write position
