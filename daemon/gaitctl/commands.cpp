@@ -1,4 +1,6 @@
 #include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
 #include <array>
 #include <csignal>
 #include <cstdio>
@@ -36,6 +38,10 @@ std::span<const Command* const> commands() {
 int gaitctl_main(int argc, const char* const* argv) {
   // A reader that goes away (`gaitctl watch | head`) ends the output, not the process by signal.
   std::signal(SIGPIPE, SIG_IGN);
+  // The drivers log their handshakes at info for the daemon's journal; in an offline run (reproduce,
+  // simulate) that is one line per emulated power-up. gaitctl's own messages go to stderr directly;
+  // driver warnings and errors still show.
+  spdlog::set_level(spdlog::level::warn);
   CLI::App app{"gaitctl — client and offline tool for gaitd", "gaitctl"};
   app.set_version_flag("--version", std::string("gaitctl ") + kRelease);
   app.require_subcommand(1);
