@@ -52,7 +52,7 @@ int App::run() {
       log()->critical("{}", started.error().message);
       backend_->stop();
       server_.reset();  // removes the socket file
-      return 1;
+      return startup_exit_code(started.error(), options_.replay.has_value());
     }
   }
   signals_.async_wait([this](const boost::system::error_code& ec, int signal) {
@@ -67,6 +67,12 @@ int App::run() {
   schedule_status();
   log()->info("ready: {}", status_line());
   io_.run();
+  if (backend_) {
+    if (auto damaged = backend_->input_error()) {
+      log()->error("stopped; the input was damaged: {}", damaged->message);
+      return 3;
+    }
+  }
   log()->info("stopped");
   return 0;
 }
@@ -128,6 +134,9 @@ std::string App::status_line() const {
 int gaitd_main(int argc, const char* const* argv) {
   // Writes to a vanished client must fail with EPIPE, not kill the daemon.
   std::signal(SIGPIPE, SIG_IGN);
+  // A capture that reaches RLIMIT_FSIZE must fail its write with EFBIG (the recorder stops and tells
+  // clients, CAPTURE.md "Errors"), not kill the daemon with SIGXFSZ.
+  std::signal(SIGXFSZ, SIG_IGN);
   CommandLine command_line = parse_command_line(argc, argv);
   if (const auto* exit = std::get_if<CommandLineExit>(&command_line)) {
     std::fputs(exit->out.c_str(), stdout);
@@ -167,8 +176,10 @@ int gaitd_main(int argc, const char* const* argv) {
   try {
     auto backend = make_backend(config, options);
     if (!backend) {
-      log()->critical("{}", backend.error().message);
-      return 1;
+      const int code = startup_exit_code(backend.error(), options.replay.has_value());
+      // The reader's message names the file and the byte offset.
+      log()->critical("{}{}", code == 3 ? "--replay: " : "", backend.error().message);
+      return code;
     }
     App app(std::move(config), std::move(options), std::move(*backend));
     return app.run();

@@ -85,7 +85,17 @@ class Backend {
   // Adds the device and pipeline counters to a STATS reply.
   virtual void fill_stats(proto::StatsState& stats) const = 0;
   virtual BackendSummary summary() const = 0;
+  // A client started watching (server thread). A replay waits for the first one, so that nothing it
+  // serves is published to nobody (a --speed max replay would otherwise be over before anyone connects).
+  virtual void client_watching() {}
+  // The input the backend read turned out unreadable or corrupt (a replayed capture damaged past its
+  // header): gaitd exits 3 with this message once stopped (DESIGN.md §4). Thread-safe.
+  virtual std::optional<Error> input_error() const { return std::nullopt; }
 };
+
+// Exit code for an error that made start-up fail: 3 when the input file is unreadable or corrupt
+// (a capture given to --replay), 1 for any other runtime failure (DESIGN.md §4).
+int startup_exit_code(const Error& error, bool replay);
 
 // The backend for this run, built from the configuration and the command line (--simulate,
 // --replay, --record, [[device]] tables). nullptr when there is nothing to run: no device

@@ -16,4 +16,17 @@ Expected<std::unique_ptr<Backend>> make_backend(const DaemonConfig& config, cons
   return std::unique_ptr<Backend>(std::make_unique<DaemonBackend>(config, options));
 }
 
+int startup_exit_code(const Error& error, bool replay) {
+  if (!replay) return 1;
+  switch (error.code) {
+    case Errc::kCorrupt:
+    case Errc::kNotFound:
+    case Errc::kUnsupported:
+    case Errc::kIo:
+      return 3;
+    default:
+      return 1;
+  }
+}
+
 }  // namespace gaitd::daemon

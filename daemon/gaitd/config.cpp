@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <ctime>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -283,20 +282,12 @@ void read_server(TableReader r, ServerConfig& s) {
   r.finish();
 }
 
-void check_file_name(TableReader& r, const toml::node* n, const std::string& pattern) {
-  static constexpr std::array<std::string_view, 5> kPlaceholders = {"date", "time", "name", "host", "seq"};
-  if (pattern.empty()) r.fail(n, "file_name", "must not be empty");
-  if (pattern.find('/') != std::string::npos) r.fail(n, "file_name", "must be a file name, without '/'");
-  for (std::size_t i = 0; i < pattern.size(); ++i) {
-    if (pattern[i] == '}') r.fail(n, "file_name", "has a '}' without '{'");
-    if (pattern[i] != '{') continue;
-    const std::size_t close = pattern.find('}', i);
-    if (close == std::string::npos) r.fail(n, "file_name", "has a '{' without '}'");
-    const std::string_view name(pattern.data() + i + 1, close - i - 1);
-    if (std::find(kPlaceholders.begin(), kPlaceholders.end(), name) == kPlaceholders.end())
-      r.fail(n, "file_name", "unknown placeholder {" + std::string(name) + "} (known: " + join(kPlaceholders) + ")");
-    i = close;
-  }
+void check_file_template(TableReader& r, const toml::node* n, const std::string& file_template) {
+  // The recorder expands it with proto/capture/naming (CAPTURE.md "File names"); the expansion is
+  // sanitised, so a '/' could never leave the directory, but a template with one is a mistake.
+  if (file_template.find('/') != std::string::npos)
+    r.fail(n, "file_template", "must be a file name, without '/' (got \"" + file_template + "\")");
+  if (auto ok = proto::capture::validate_template(file_template); !ok) r.fail(n, "file_template", ok.error().message);
 }
 
 void read_capture(TableReader r, CaptureConfig& c) {
@@ -305,7 +296,7 @@ void read_capture(TableReader r, CaptureConfig& c) {
       r.fail(n, "directory", "must be an absolute path (got \"" + c.directory + "\")");
   }
   r.boolean("always_on", c.always_on);
-  if (const toml::node* n = r.string("file_name", c.file_name)) check_file_name(r, n, c.file_name);
+  if (const toml::node* n = r.string("file_template", c.file_template)) check_file_template(r, n, c.file_template);
   r.integer("rotate_size_mib", c.rotate_size_mib, 0, std::int64_t{1} << 20);
   r.number("rotate_interval_s", c.rotate_interval_s, Range{0.0, 7.0 * 86400.0});
   if (c.rotate_interval_s != 0.0 && c.rotate_interval_s < 1.0)
@@ -630,44 +621,6 @@ std::string capture_directory(const CaptureConfig& capture, const PathEnvironmen
   if (!env.xdg_state_home.empty()) return env.xdg_state_home + "/gaitd/captures";
   if (!env.home.empty()) return env.home + "/.local/state/gaitd/captures";
   return "/var/lib/gaitd/captures";
-}
-
-std::string expand_capture_name(std::string_view pattern, std::string_view name, std::int64_t unix_seconds,
-                                std::string_view host, unsigned seq) {
-  std::tm tm{};
-  const std::time_t t = static_cast<std::time_t>(unix_seconds);
-  gmtime_r(&t, &tm);
-  char date[16];
-  char time[16];
-  char seq_text[16];
-  std::strftime(date, sizeof date, "%Y%m%d", &tm);
-  std::strftime(time, sizeof time, "%H%M%S", &tm);
-  std::snprintf(seq_text, sizeof seq_text, "%04u", seq % 10000u);
-  std::string out;
-  for (std::size_t i = 0; i < pattern.size(); ++i) {
-    const std::size_t close = pattern[i] == '{' ? pattern.find('}', i) : std::string_view::npos;
-    if (close == std::string_view::npos) {
-      out += pattern[i];
-      continue;
-    }
-    const std::string_view key = pattern.substr(i + 1, close - i - 1);
-    if (key == "date")
-      out += date;
-    else if (key == "time")
-      out += time;
-    else if (key == "name")
-      out += name.empty() ? std::string_view("session") : name;
-    else if (key == "host")
-      out += host;
-    else if (key == "seq")
-      out += seq_text;
-    else
-      out += pattern.substr(i, close - i + 1);
-    i = close;
-  }
-  // A session name from a client must not escape the capture directory.
-  std::replace(out.begin(), out.end(), '/', '_');
-  return out;
 }
 
 }  // namespace gaitd::daemon

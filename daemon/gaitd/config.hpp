@@ -15,6 +15,7 @@
 
 #include "core/config.hpp"
 #include "drivers/device_config.hpp"
+#include "proto/capture/naming.hpp"
 
 namespace gaitd::daemon {
 
@@ -60,10 +61,12 @@ struct ServerConfig {
 struct CaptureConfig {
   std::string directory;   // "" = $STATE_DIRECTORY/captures, else $XDG_STATE_HOME/gaitd/captures
   bool always_on = false;  // record every session from start-up
-  std::string file_name = "{date}T{time}Z-{name}.gaitcap";  // placeholders: date time name host seq
-  std::uint64_t rotate_size_mib = 0;                        // 0 = no size rotation
-  double rotate_interval_s = 0.0;                           // 0 = no time rotation
-  double flush_interval_s = 1.0;                            // fdatasync period; bounds what a power cut can lose
+  // Base name of a recording's files (proto/capture/naming.hpp: {name} {start} {date} {time} {host});
+  // the writer adds ".gaitcap" (".001.gaitcap", … for continuations).
+  std::string file_template = std::string(proto::capture::kDefaultTemplate);
+  std::uint64_t rotate_size_mib = 0;  // 0 = no size rotation
+  double rotate_interval_s = 0.0;     // 0 = no time rotation
+  double flush_interval_s = 1.0;      // fdatasync period; bounds what a power cut can lose
 };
 
 struct LogConfig {
@@ -108,10 +111,5 @@ std::string capture_directory(const CaptureConfig& capture, const PathEnvironmen
 inline std::string capture_directory(const CaptureConfig& capture) {
   return capture_directory(capture, PathEnvironment::current());
 }
-
-// Expands [capture] file_name for one capture. Placeholders: {date} (YYYYMMDD, UTC), {time}
-// (HHMMSS, UTC), {name} (session name, "session" if empty), {host}, {seq} (4 digits).
-std::string expand_capture_name(std::string_view pattern, std::string_view name, std::int64_t unix_seconds,
-                                std::string_view host, unsigned seq);
 
 }  // namespace gaitd::daemon

@@ -83,17 +83,6 @@ DaemonBackend::~DaemonBackend() {
   stop();
 }
 
-std::filesystem::path DaemonBackend::capture_directory() const {
-  if (options_.record) return *options_.record;
-  if (!config_.capture.directory.empty()) return config_.capture.directory;
-  const std::string state = env("STATE_DIRECTORY");
-  if (!state.empty()) return std::filesystem::path(state.substr(0, state.find(':'))) / "captures";
-  const std::string xdg = env("XDG_STATE_HOME");
-  const std::string home = env("HOME");
-  if (!xdg.empty()) return std::filesystem::path(xdg) / "gaitd" / "captures";
-  return std::filesystem::path(home.empty() ? "/tmp" : home) / ".local/state/gaitd/captures";
-}
-
 Expected<void> DaemonBackend::start(EventSink& sink) {
   sink_ = &sink;
   core::PipelineEngine::Options engine_options;
@@ -106,7 +95,11 @@ Expected<void> DaemonBackend::start(EventSink& sink) {
 
   if (options_.replay) {
     const double speed = options_.speed_max ? 0.0 : options_.speed.value_or(1.0);
-    auto replay = ReplaySource::open(*options_.replay, speed, *engine_, *this, core::SteadyClock::instance());
+    auto replay = ReplaySource::open(*options_.replay, speed, *engine_, *this, core::SteadyClock::instance(),
+                                     [this](std::uint64_t pushed) {
+                                       const core::EngineCounters c = engine_->counters();
+                                       return c.items >= pushed && c.events - c.dropped_events == events_handed_.load();
+                                     });
     if (!replay) return replay.error();
     replay_ = std::move(*replay);
     replay_->start();
@@ -115,7 +108,10 @@ Expected<void> DaemonBackend::start(EventSink& sink) {
     if (devices.empty() && options_.simulate) devices = simulated_devices(*options_.simulate);
 
     RecorderOptions ro;
-    ro.directory = capture_directory();
+    // --record DIR overrides [capture] directory (DESIGN.md §4).
+    ro.directory = options_.record ? std::filesystem::path(*options_.record)
+                                   : std::filesystem::path(daemon::capture_directory(config_.capture));
+    ro.file_template = config_.capture.file_template;
     ro.rotate_bytes = config_.capture.rotate_size_mib << 20;
     ro.rotate_ns = static_cast<std::int64_t>(config_.capture.rotate_interval_s * 1e9);
     ro.sync_ns = static_cast<std::int64_t>(config_.capture.flush_interval_s * 1e9);
@@ -198,6 +194,19 @@ void DaemonBackend::on_stream_added(core::StreamId id, const core::StreamInfo& i
     rates_[id] = info.accel.rate_hz;
   }
   if (sample_output_.load() && engine_) engine_->set_sample_decimation(id, 1);
+}
+
+void DaemonBackend::client_watching() {
+  if (replay_) replay_->release();
+}
+
+std::optional<Error> DaemonBackend::input_error() const {
+  return replay_ ? replay_->damage() : std::nullopt;
+}
+
+void DaemonBackend::on_replayed_mark(const proto::MarkInfo& mark) {
+  if (sink_ != nullptr)
+    sink_->publish(Event{proto::ServerClass::kMark, "", proto::encode_mark(mark, {}, now()), nullptr, mark.streams});
 }
 
 void DaemonBackend::on_device_status(const DeviceStatus& status) {
@@ -303,6 +312,7 @@ void DaemonBackend::drain_events() {
           }
         },
         event);
+    events_handed_.fetch_add(1, std::memory_order_release);
   }
 }
 

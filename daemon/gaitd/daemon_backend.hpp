@@ -35,9 +35,12 @@ class DaemonBackend final : public Backend, public DeviceObserver {
   std::vector<std::string> stream_names() const override;
   void fill_stats(proto::StatsState& stats) const override;
   BackendSummary summary() const override;
+  void client_watching() override;
+  std::optional<Error> input_error() const override;
 
   void on_device_status(const DeviceStatus& status) override;
   void on_stream_added(core::StreamId id, const core::StreamInfo& info) override;
+  void on_replayed_mark(const proto::MarkInfo& mark) override;
 
  private:
   void drain_events();  // pipeline thread
@@ -47,7 +50,6 @@ class DaemonBackend final : public Backend, public DeviceObserver {
   std::string stream_name(core::StreamId id) const;
   std::vector<DeviceStatus> device_status() const;
   proto::DeviceState device_state(const DeviceStatus& status) const;
-  std::filesystem::path capture_directory() const;
 
   DaemonConfig config_;
   RunOptions options_;
@@ -68,6 +70,7 @@ class DaemonBackend final : public Backend, public DeviceObserver {
   core::EstimatorWorkspace profile_workspace_;
   std::vector<core::Vec3> profile_buffer_;
 
+  std::atomic<std::uint64_t> events_handed_{0};  // pipeline events popped and published (replay end)
   std::atomic<bool> sample_output_{false};
   std::atomic<bool> stop_{false};
   std::mutex housekeeping_mutex_;

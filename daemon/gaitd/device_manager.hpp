@@ -21,6 +21,7 @@
 #include "drivers/device_config.hpp"
 #include "drivers/emulator_host.hpp"
 #include "drivers/registry.hpp"
+#include "proto/messages/state.hpp"
 
 namespace gaitd::daemon {
 
@@ -49,6 +50,8 @@ class DeviceObserver {
   virtual ~DeviceObserver() = default;
   virtual void on_device_status(const DeviceStatus& status) = 0;
   virtual void on_stream_added(core::StreamId id, const core::StreamInfo& info) = 0;
+  // A mark read from a replayed capture (live marks are published by the request that makes them).
+  virtual void on_replayed_mark(const proto::MarkInfo& /*mark*/) {}
 };
 
 struct DeviceManagerOptions {

@@ -6,15 +6,22 @@ namespace gaitd::daemon {
 
 Expected<std::unique_ptr<ReplaySource>> ReplaySource::open(const std::filesystem::path& capture, double speed,
                                                            core::PipelineEngine& engine, DeviceObserver& observer,
-                                                           const core::Clock& clock) {
+                                                           const core::Clock& clock, CaughtUp caught_up) {
   auto feed = offline::CaptureFeed::open(capture);
   if (!feed) return feed.error();
-  return std::unique_ptr<ReplaySource>(new ReplaySource(std::move(*feed), speed, engine, observer, clock));
+  return std::unique_ptr<ReplaySource>(
+      new ReplaySource(std::move(*feed), speed, engine, observer, clock, std::move(caught_up)));
 }
 
 ReplaySource::ReplaySource(std::unique_ptr<offline::CaptureFeed> feed, double speed, core::PipelineEngine& engine,
-                           DeviceObserver& observer, const core::Clock& clock)
-    : feed_(std::move(feed)), speed_(speed), engine_(engine), observer_(observer), clock_(clock), host_(*this) {}
+                           DeviceObserver& observer, const core::Clock& clock, CaughtUp caught_up)
+    : feed_(std::move(feed)),
+      speed_(speed),
+      engine_(engine),
+      observer_(observer),
+      clock_(clock),
+      caught_up_(std::move(caught_up)),
+      host_(*this) {}
 
 ReplaySource::~ReplaySource() {
   stop();
@@ -24,9 +31,26 @@ void ReplaySource::start() {
   thread_ = std::thread([this] { run(); });
 }
 
+void ReplaySource::release() {
+  {
+    std::lock_guard lock(mutex_);
+    released_ = true;
+  }
+  gate_.notify_all();
+}
+
 void ReplaySource::stop() {
-  stop_.store(true);
+  {
+    std::lock_guard lock(mutex_);
+    stop_.store(true);
+  }
+  gate_.notify_all();
   if (thread_.joinable()) thread_.join();
+}
+
+std::optional<Error> ReplaySource::damage() const {
+  std::lock_guard lock(mutex_);
+  return damage_;
 }
 
 std::vector<DeviceStatus> ReplaySource::status() const {
@@ -41,6 +65,7 @@ void ReplaySource::push_blocking(Push&& push) {
     if (stop_.load()) return;
     std::this_thread::sleep_for(std::chrono::microseconds(200));
   }
+  ++pushed_;
 }
 
 void ReplaySource::on_stream(std::size_t stream, const core::StreamInfo& info) {
@@ -87,6 +112,10 @@ void ReplaySource::publish_device(std::size_t index) {
 }
 
 void ReplaySource::run() {
+  {
+    std::unique_lock lock(mutex_);
+    gate_.wait(lock, [this] { return released_ || stop_.load(); });
+  }
   offline::FeedRecord record;
   std::int64_t first_host_ns = 0;
   bool have_first = false;
@@ -96,6 +125,8 @@ void ReplaySource::run() {
     auto more = feed_->next(record);
     if (!more) {
       spdlog::error("replay: {}", more.error().message);
+      std::lock_guard lock(mutex_);
+      damage_ = more.error();
       break;
     }
     if (!*more) break;
@@ -128,18 +159,24 @@ void ReplaySource::run() {
       break;
     }
     if (record.kind == offline::FeedRecord::Kind::kDeviceAdded) publish_device(record.device);
+    if (record.kind == offline::FeedRecord::Kind::kCommand && record.command.kind == core::StreamCommand::Kind::kMark)
+      observer_.on_replayed_mark(proto::MarkInfo{record.label, record.streams});
     if (++records % 4096 == 0) {
       std::lock_guard lock(mutex_);
       for (std::size_t i = 0; i < devices_.size() && i < host_.devices().size(); ++i)
         if (host_.devices()[i].session) devices_[i].stats = host_.devices()[i].session->stats();
     }
   }
+  // Clients see the capture's last DISTANCE before its devices go: wait (bounded, at the end only)
+  // for the pipeline to finish what was pushed.
+  for (int i = 0; i < 10'000 && !stop_.load() && caught_up_ && !caught_up_(pushed_); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
   // The capture is over: its devices are gone, as an unplugged device would be.
   {
     std::lock_guard lock(mutex_);
     for (auto& d : devices_) {
       d.state = DeviceState::kLost;
-      d.last_error = "replay finished";
+      d.last_error = damage_ ? "replay stopped: " + damage_->message : "replay finished";
     }
   }
   for (std::size_t i = 0; i < devices_.size(); ++i) publish_device(i);

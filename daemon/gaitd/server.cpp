@@ -483,6 +483,7 @@ std::string Server::handle(ClientSession& session, const proto::Request& request
                         [&](const proto::WatchRequest& w) {
                           session.set_watch(w);
                           watch_changed();
+                          if (w.enable && backend_ != nullptr) backend_->client_watching();
                           proto::WatchState state;
                           state.enable = w.enable;
                           state.classes = w.classes;

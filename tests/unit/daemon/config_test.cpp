@@ -44,7 +44,7 @@ TEST(Config, EmptyFileGivesDocumentedDefaults) {
   EXPECT_DOUBLE_EQ(c.server.shutdown_flush_s, 1.0);
   EXPECT_EQ(c.capture.directory, "");
   EXPECT_FALSE(c.capture.always_on);
-  EXPECT_EQ(c.capture.file_name, "{date}T{time}Z-{name}.gaitcap");
+  EXPECT_EQ(c.capture.file_template, "{name}-{start}");
   EXPECT_EQ(c.capture.rotate_size_mib, 0u);
   EXPECT_DOUBLE_EQ(c.capture.rotate_interval_s, 0.0);
   EXPECT_DOUBLE_EQ(c.capture.flush_interval_s, 1.0);
@@ -127,14 +127,14 @@ TEST(Config, CaptureKeys) {
 [capture]
 directory = "/data/captures"
 always_on = true
-file_name = "{host}-{seq}-{name}.gaitcap"
+file_template = "{host}-{date}-{time}-{name}"
 rotate_size_mib = 512
 rotate_interval_s = 3600
 flush_interval_s = 0.5
 )");
   EXPECT_EQ(c.capture.directory, "/data/captures");
   EXPECT_TRUE(c.capture.always_on);
-  EXPECT_EQ(c.capture.file_name, "{host}-{seq}-{name}.gaitcap");
+  EXPECT_EQ(c.capture.file_template, "{host}-{date}-{time}-{name}");
   EXPECT_EQ(c.capture.rotate_size_mib, 512u);
   EXPECT_DOUBLE_EQ(c.capture.rotate_interval_s, 3600.0);
   EXPECT_DOUBLE_EQ(c.capture.flush_interval_s, 0.5);
@@ -143,10 +143,14 @@ flush_interval_s = 0.5
 TEST(Config, CaptureRejectsBadValues) {
   EXPECT_THAT(error_of("[capture]\ndirectory = \"captures\"\n"),
               HasSubstr("capture.directory: must be an absolute path"));
-  EXPECT_THAT(error_of("[capture]\nfile_name = \"{nmae}.gaitcap\"\n"), HasSubstr("unknown placeholder {nmae}"));
-  EXPECT_THAT(error_of("[capture]\nfile_name = \"a/{name}\"\n"), HasSubstr("without '/'"));
-  EXPECT_THAT(error_of("[capture]\nfile_name = \"{name\"\n"), HasSubstr("'{' without '}'"));
-  EXPECT_THAT(error_of("[capture]\nfile_name = \"\"\n"), HasSubstr("must not be empty"));
+  EXPECT_THAT(error_of("[capture]\nfile_template = \"{nmae}\"\n"),
+              HasSubstr("capture.file_template: file template: unknown placeholder {nmae}"));
+  // The old daemon-only placeholder and key are gone: one naming scheme (proto/capture/naming.hpp).
+  EXPECT_THAT(error_of("[capture]\nfile_template = \"{seq}-{name}\"\n"), HasSubstr("unknown placeholder {seq}"));
+  EXPECT_THAT(error_of("[capture]\nfile_name = \"{name}\"\n"), HasSubstr("unknown key 'capture.file_name'"));
+  EXPECT_THAT(error_of("[capture]\nfile_template = \"a/{name}\"\n"), HasSubstr("without '/'"));
+  EXPECT_THAT(error_of("[capture]\nfile_template = \"{name\"\n"), HasSubstr("unclosed '{'"));
+  EXPECT_THAT(error_of("[capture]\nfile_template = \"\"\n"), HasSubstr("file template is empty"));
   EXPECT_THAT(error_of("[capture]\nrotate_size_mib = -1\n"), HasSubstr("capture.rotate_size_mib"));
   EXPECT_THAT(error_of("[capture]\nrotate_interval_s = 0.5\n"), HasSubstr("at least 1 s"));
   EXPECT_THAT(error_of("[capture]\nflush_interval_s = 0\n"), HasSubstr("capture.flush_interval_s"));
@@ -466,14 +470,6 @@ TEST(CaptureDirectory, Resolution) {
   EXPECT_EQ(capture_directory(c, env), "/var/lib/gaitd/captures");
   c.directory = "/data/gait";
   EXPECT_EQ(capture_directory(c, env), "/data/gait");
-}
-
-TEST(CaptureName, ExpandsPlaceholders) {
-  // 2024-03-05 06:07:08 UTC
-  EXPECT_EQ(expand_capture_name("{date}T{time}Z-{name}.gaitcap", "trial1", 1709618828, "lab", 7),
-            "20240305T060708Z-trial1.gaitcap");
-  EXPECT_EQ(expand_capture_name("{host}-{seq}-{name}", "", 0, "lab-pc", 12), "lab-pc-0012-session");
-  EXPECT_EQ(expand_capture_name("{name}", "../../etc/x", 0, "h", 0), ".._.._etc_x");
 }
 
 }  // namespace
