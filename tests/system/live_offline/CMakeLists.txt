@@ -1,0 +1,1 @@
+gaitd_system_test(test_system_live_offline SOURCES live_offline_test.cpp)
