@@ -76,12 +76,23 @@ void ReplaySource::on_stream(std::size_t stream, const core::StreamInfo& info) {
     return;
   }
   inputs_[stream] = *input;
+  std::optional<std::size_t> owner;
   {
     std::lock_guard lock(mutex_);
-    for (auto& d : devices_)
-      if (info.name.rfind(d.name + "/", 0) == 0 || d.info.id == info.device) d.streams.push_back(info.name);
+    for (std::size_t i = 0; i < devices_.size(); ++i) {
+      DeviceStatus& d = devices_[i];
+      // The session has identified its device by now (a stream appears after the handshake): the
+      // device takes its id as name unless one was configured, as DeviceManager does live.
+      if (i < host_.devices().size() && host_.devices()[i].session) d.info = host_.devices()[i].session->device();
+      if (!configured_name_[i] && !d.info.id.empty()) d.name = d.info.id;
+      if (owner || !(info.device == d.info.id || info.name.rfind(d.name + "/", 0) == 0)) continue;
+      d.streams.push_back(info.name);
+      owner = i;
+    }
   }
   observer_.on_stream_added((*input)->id(), info);
+  // Its DEVICE object now lists the new stream (live: the streaming DEVICE after identification).
+  if (owner) publish_device(*owner);
 }
 
 void ReplaySource::on_sample(std::size_t stream, const core::RawSample& sample) {
@@ -150,7 +161,10 @@ void ReplaySource::run() {
       d.index = record.device;
       d.driver = record.driver;
       d.port = record.port;
-      d.name = record.name;
+      if (configured_name_.size() <= record.device) configured_name_.resize(record.device + 1u, false);
+      configured_name_[record.device] = !record.name.empty();
+      // Unnamed until the device identifies itself, as live ("device<index>").
+      d.name = record.name.empty() ? "device" + std::to_string(record.device) : record.name;
       d.path = feed_->header().name;
       d.state = DeviceState::kStreaming;
     }

@@ -65,6 +65,7 @@ class ReplaySource final : public offline::StreamSink {
   std::vector<core::StreamInput*> inputs_;
   mutable std::mutex mutex_;
   std::vector<DeviceStatus> devices_;
+  std::vector<bool> configured_name_;  // by device index: the capture gave the device a name
   std::atomic<bool> stop_{false};
   std::atomic<bool> finished_{false};
   std::condition_variable gate_;  // with mutex_
