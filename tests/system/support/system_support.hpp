@@ -80,6 +80,7 @@ class Gaitd {
   // `args` are appended to: gaitd --socket DIR/gaitd.sock --foreground.
   Gaitd(const std::filesystem::path& dir, std::vector<std::string> args, std::vector<std::string> env = {})
       : dir_(dir), socket_((dir / "gaitd.sock").string()), log_((dir / "gaitd.log").string()) {
+    std::filesystem::create_directories(dir);
     std::vector<std::string> argv = {gaitd_binary(), "--socket", socket_, "--foreground"};
     argv.insert(argv.end(), args.begin(), args.end());
     env.push_back("XDG_RUNTIME_DIR=" + dir.string());
@@ -196,8 +197,9 @@ inline ReplayOutput watch_replay(LineClient& client, const std::string& classes,
     const Json j = Json::parse(*line, nullptr, false);
     if (!j.is_object() || j.value("class", "") != "DEVICE") continue;
     any_device = true;
-    const std::string name = j.value("device", "");
-    if (j.value("status", "") == "lost")
+    // Keyed by port: a device is named "device<index>" until it identifies itself.
+    const std::string name = j.value("driver", "") + " " + j.value("port", "");
+    if (j.value("state", "") == "lost")
       streaming.erase(name);
     else
       streaming.insert(name);
