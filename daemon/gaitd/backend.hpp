@@ -46,6 +46,10 @@ struct Event {
   // MARK: sent to a client if any of these streams is selected (PROTOCOL.md "watch").
   // With both `stream` and `streams` empty (DEVICE, RECORD) every client watching the class gets it.
   std::vector<std::string> streams;
+  // CALIBRATION: the result's kind and outcome, so the server can also send it to the client that
+  // asked for the calibration until that client has its successful result (PROTOCOL.md calibrate).
+  bool calibration_ofi = false;
+  bool calibration_ok = false;
 };
 
 class EventSink {

@@ -84,8 +84,20 @@ void ClientSession::set_watch(const proto::WatchRequest& watch) {
   sample_counts_.clear();
 }
 
+void ClientSession::expect_calibrations(bool ofi, const std::vector<std::string>& streams) {
+  for (const std::string& stream : streams) pending_calibrations_[stream] = ofi;
+}
+
+bool ClientSession::requested(const Event& event) const {
+  if (event.cls != proto::ServerClass::kCalibration || pending_calibrations_.empty()) return false;
+  const auto it = pending_calibrations_.find(event.stream);
+  return it != pending_calibrations_.end() && it->second == event.calibration_ofi;
+}
+
 bool ClientSession::wants(const Event& event) const {
-  if (state_ != State::kOpen || !watching()) return false;
+  if (state_ != State::kOpen) return false;
+  if (requested(event)) return true;
+  if (!watching()) return false;
   if (!watch_.classes.contains(event.cls)) return false;
   if (!event.stream.empty()) return watch_.streams.matches(event.stream);
   if (event.streams.empty()) return true;
@@ -97,6 +109,7 @@ bool ClientSession::wants(const Event& event) const {
 void ClientSession::deliver(const Event& event, const std::shared_ptr<const std::string>& line,
                             const std::shared_ptr<const std::string>& profile_line) {
   if (!wants(event)) return;
+  if (requested(event) && event.calibration_ok) pending_calibrations_.erase(event.stream);
   if (event.cls == proto::ServerClass::kSample && watch_.sample_decimation > 1) {
     auto it = sample_counts_.find(event.stream);
     if (it == sample_counts_.end()) it = sample_counts_.emplace(event.stream, 0u).first;

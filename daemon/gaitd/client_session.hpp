@@ -14,6 +14,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -73,6 +74,9 @@ class ClientSession : public std::enable_shared_from_this<ClientSession> {
   const proto::WatchRequest& watch() const { return watch_; }
   bool watching() const { return watch_.enable && watching_; }
   void set_watch(const proto::WatchRequest& watch);
+  // The client asked for a calibration of these streams: it receives their CALIBRATION results of
+  // that kind, watching or not, until each stream's successful one.
+  void expect_calibrations(bool ofi, const std::vector<std::string>& streams);
   proto::ClientCounters counters(bool self) const;
   const std::string& peer() const { return peer_; }
 
@@ -85,6 +89,7 @@ class ClientSession : public std::enable_shared_from_this<ClientSession> {
     proto::ServerClass cls = proto::ServerClass::kDistance;
   };
 
+  bool requested(const Event& event) const;  // a CALIBRATION result this client asked for
   void enqueue(std::shared_ptr<const std::string> line, proto::ServerClass cls, Priority priority);
   void reply(std::string line, bool is_error);
   void count_drop(proto::ServerClass cls, std::uint64_t count);
@@ -133,6 +138,7 @@ class ClientSession : public std::enable_shared_from_this<ClientSession> {
   proto::WatchRequest watch_;
   bool watching_ = false;                                         // a watch request has been made
   std::unordered_map<std::string, std::uint32_t> sample_counts_;  // for sample_decimation, per stream
+  std::map<std::string, bool> pending_calibrations_;              // stream → ofi, asked by this client
 
   // Counters (STATS, OVERFLOW).
   std::uint64_t requests_ = 0;

@@ -304,8 +304,13 @@ void DaemonBackend::drain_events() {
                                  {}});
           } else if constexpr (std::is_same_v<T, core::CalibrationResult>) {
             const std::string name = stream_name(e.stream);
-            sink_->publish(
-                Event{proto::ServerClass::kCalibration, name, proto::encode_calibration(e, name, now()), nullptr, {}});
+            sink_->publish(Event{proto::ServerClass::kCalibration,
+                                 name,
+                                 proto::encode_calibration(e, name, now()),
+                                 nullptr,
+                                 {},
+                                 e.kind == core::CalibrationKind::kOfi,
+                                 e.ok});
           } else if constexpr (std::is_same_v<T, core::SampleEvent>) {
             const std::string name = stream_name(e.stream);
             sink_->publish(Event{proto::ServerClass::kSample, name, proto::encode_sample(e.sample, name), nullptr, {}});

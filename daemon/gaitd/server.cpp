@@ -8,6 +8,7 @@
 #include <grp.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <nlohmann/json.hpp>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -504,6 +505,21 @@ std::string Server::handle(ClientSession& session, const proto::Request& request
                             if (s->open()) stats.clients.push_back(s->counters(id == session.id()));
                           if (backend_ != nullptr) backend_->fill_stats(stats);
                           return proto::encode_stats(stats, request.id, now);
+                        },
+                        [&](const proto::CalibrateRequest& calibrate) -> std::string {
+                          if (backend_ == nullptr) return no_backend_reply(request, calibrate, now);
+                          std::string reply = backend_->handle(request);
+                          // The requester gets the results too, watching or not (PROTOCOL.md
+                          // calibrate): on the streams the CALIBRATE reply names.
+                          const auto j = nlohmann::json::parse(reply, nullptr, false);
+                          if (j.is_object() && j.value("class", "") == "CALIBRATE" && j.contains("streams") &&
+                              j["streams"].is_array()) {
+                            std::vector<std::string> streams;
+                            for (const auto& s : j["streams"])
+                              if (s.is_string()) streams.push_back(s.get<std::string>());
+                            session.expect_calibrations(calibrate.ofi, streams);
+                          }
+                          return reply;
                         },
                         [&](const auto& other) -> std::string {
                           if (backend_ != nullptr) return backend_->handle(request);

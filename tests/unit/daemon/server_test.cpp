@@ -265,6 +265,54 @@ TEST_F(ServerTest, MarkGoesToClientsWatchingAnyOfItsStreams) {
   backend.stop();
 }
 
+TEST_F(ServerTest, CalibrationResultsReachTheRequesterWithoutAWatch) {
+  ScriptedBackend backend(kStreams);
+  start(&backend);
+  ASSERT_TRUE(backend.start(server_->server()));
+  LineClient asker = connect();
+  LineClient other = connect();
+  ASSERT_TRUE(asker.request(R"({"cmd":"calibrate","id":1})", "CALIBRATE"));
+  const auto result = [&](const std::string& stream, bool ofi, bool ok) {
+    core::CalibrationResult r;
+    r.kind = ofi ? core::CalibrationKind::kOfi : core::CalibrationKind::kOrientation;
+    r.ok = ok;
+    r.t = ok ? 2.0 : 1.0;
+    return Event{proto::ServerClass::kCalibration,
+                 stream,
+                 proto::encode_calibration(r, stream, std::nullopt),
+                 nullptr,
+                 {},
+                 ofi,
+                 ok};
+  };
+  const std::string stream = kStreams.front();
+  // An OFI result was not asked for; a failed orientation attempt and then the successful one are.
+  ASSERT_TRUE(backend.sink()->publish(result(stream, true, true)));
+  ASSERT_TRUE(backend.sink()->publish(result(stream, false, false)));
+  ASSERT_TRUE(backend.sink()->publish(result(stream, false, true)));
+  // After its successful result the stream is no longer the requester's business.
+  ASSERT_TRUE(backend.sink()->publish(result(stream, false, true)));
+  auto first = asker.read_json();
+  ASSERT_TRUE(first);
+  EXPECT_EQ((*first)["class"], "CALIBRATION");
+  EXPECT_EQ((*first)["kind"], "orientation");
+  EXPECT_EQ((*first)["ok"], false);
+  auto second = asker.read_json();
+  ASSERT_TRUE(second);
+  EXPECT_EQ((*second)["class"], "CALIBRATION");
+  EXPECT_EQ((*second)["ok"], true);
+  ASSERT_TRUE(asker.send("{\"cmd\":\"ping\"}\n"));
+  auto third = asker.read_json();
+  ASSERT_TRUE(third);
+  EXPECT_EQ((*third)["class"], "PONG") << third->dump();
+  // A client that neither asked nor watches gets none of them.
+  ASSERT_TRUE(other.send("{\"cmd\":\"ping\"}\n"));
+  auto pong = other.read_json();
+  ASSERT_TRUE(pong);
+  EXPECT_EQ((*pong)["class"], "PONG");
+  backend.stop();
+}
+
 TEST_F(ServerTest, SegmentProfilesPerClient) {
   ScriptedBackend backend(kStreams);
   start(&backend);
@@ -285,8 +333,11 @@ TEST_F(ServerTest, SegmentProfilesPerClient) {
     data->position.push_back(0.0001 * i * i);
   }
   const std::string stream = "mti-03700123/acc";
-  Event e{proto::ServerClass::kSegment, stream, proto::encode_segment(data->event, stream, nullptr, 0, std::nullopt),
-          data, {}};
+  Event e{proto::ServerClass::kSegment,
+          stream,
+          proto::encode_segment(data->event, stream, nullptr, 0, std::nullopt),
+          data,
+          {}};
   ASSERT_TRUE(backend.sink()->publish(std::move(e)));
   auto p = plain.read_class("SEGMENT");
   auto q = profiled.read_class("SEGMENT");
