@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "daemon/offline/session_host.hpp"
 #include "drivers/transport/port_enumeration.hpp"
 
 namespace gaitd::daemon {
@@ -106,7 +107,8 @@ struct DeviceManager::Device final : drivers::SessionSink {
   drivers::Driver* driver = nullptr;
   std::uint64_t samples_since_snapshot = 0;
 
-  void on_stream(std::size_t local, const core::StreamInfo& info) override {
+  void on_stream(std::size_t local, const core::StreamInfo& announced) override {
+    const core::StreamInfo info = offline::with_device_name(announced, config.name);
     core::StreamInput* input = nullptr;
     {
       std::lock_guard lock(mutex);

@@ -2,12 +2,23 @@
 
 namespace gaitd::offline {
 
+core::StreamInfo with_device_name(core::StreamInfo info, std::string_view configured_name) {
+  if (configured_name.empty()) return info;
+  const std::size_t slash = info.name.find('/');
+  const std::string sensor = slash == std::string::npos ? info.name : info.name.substr(slash + 1);
+  info.device = std::string(configured_name);
+  info.name = info.device + "/" + sensor;
+  return info;
+}
+
 // Maps one device's session-local stream indices to global ones.
 struct SessionHost::DeviceSink final : drivers::SessionSink {
   SessionHost* host = nullptr;
+  std::string name;                 // the device_added record's (configured) name, may be empty
   std::vector<std::size_t> global;  // local → global (SIZE_MAX until announced)
 
-  void on_stream(std::size_t local, const core::StreamInfo& info) override {
+  void on_stream(std::size_t local, const core::StreamInfo& announced) override {
+    const core::StreamInfo info = with_device_name(announced, name);
     std::size_t id = 0;
     auto it = host->by_name_.find(info.name);
     if (it != host->by_name_.end()) {
@@ -41,6 +52,7 @@ Expected<void> SessionHost::apply(const FeedRecord& record) {
       }
       auto sink = std::make_unique<DeviceSink>();
       sink->host = this;
+      sink->name = record.name;
       devices_[record.device].driver = record.driver;
       devices_[record.device].port = record.port;
       devices_[record.device].session = factory->make_session(*sink, record.options);

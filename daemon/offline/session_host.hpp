@@ -4,12 +4,19 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "daemon/offline/feed.hpp"
 #include "drivers/registry.hpp"
 
 namespace gaitd::offline {
+
+// A stream as the daemon names it: "<device>/<sensor>" where <device> is the configured [[device]]
+// name when there is one (docs/CONFIGURATION.md), else the id the driver derived from the device.
+// Used live (DeviceManager) and for captures (SessionHost, from the device_added name), so a replay
+// and an offline analysis name streams as the live daemon did.
+core::StreamInfo with_device_name(core::StreamInfo info, std::string_view configured_name);
 
 class StreamSink {
  public:
