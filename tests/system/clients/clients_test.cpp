@@ -1,8 +1,9 @@
 // Issue 4 §6.3 and §6.4: untrusted and misbehaving clients against the real daemon streaming from
 // its emulated devices. Malformed bytes, floods of random lines, oversized lines and half-open
 // connections get an ERROR or a disconnect; a client that stops reading has its SAMPLEs dropped and
-// counted, learns it from OVERFLOW when it reads again, and is disconnected when it never does; 200 clients at once and 1000 connect/disconnect cycles leave no descriptor or
-// memory behind — and all the while a well-behaved client receives every DISTANCE.
+// counted, learns it from OVERFLOW when it reads again, and is disconnected when it never does;
+// 200 clients at once and 1000 connect/disconnect cycles leave no descriptor or memory behind —
+// and all the while a well-behaved client receives every DISTANCE.
 #include <gmock/gmock.h>
 #include <random>
 
