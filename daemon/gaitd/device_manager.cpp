@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "daemon/gaitd/port_resolver.hpp"
+#include "daemon/offline/session_host.hpp"
 #include "drivers/transport/port_enumeration.hpp"
 
 namespace gaitd::daemon {
@@ -111,7 +112,8 @@ struct DeviceManager::Device final : drivers::SessionSink {
   std::string claimed_port;
   std::set<std::string> auto_tried;
 
-  void on_stream(std::size_t local, const core::StreamInfo& info) override {
+  void on_stream(std::size_t local, const core::StreamInfo& announced) override {
+    const core::StreamInfo info = offline::with_device_name(announced, config.name);
     core::StreamInput* input = nullptr;
     {
       std::lock_guard lock(mutex);
