@@ -23,7 +23,7 @@ Expected<bool> CaptureFeed::next(FeedRecord& record) {
       return false;
     }
     position_ = view.offset;
-    record = FeedRecord{};
+    record.reset();
     record.device = view.device;
     record.host_ns = view.host_ns;
     switch (view.type()) {

@@ -28,6 +28,24 @@ struct FeedRecord {
   core::StreamCommand command;
   std::vector<std::string> streams;
   std::string label;
+
+  // Empties the record for the next one but keeps the buffers' capacity: a capture is about one
+  // record per sample, and a fresh FeedRecord per record (a malloc/free pair for the bytes, plus
+  // zeroing every field) was ≈ 15 % of `gaitctl analyze` (docs/PERFORMANCE.md "Offline analysis").
+  // Feeds fill `options` only on kDeviceAdded records, so it is reset only after one of those.
+  void reset() {
+    if (kind == Kind::kDeviceAdded) options = drivers::SessionOptions{};
+    kind = Kind::kOther;
+    device = 0;
+    host_ns = 0;
+    driver.clear();
+    port.clear();
+    name.clear();
+    bytes.clear();
+    command = core::StreamCommand{};
+    streams.clear();
+    label.clear();
+  }
 };
 
 class Feed {

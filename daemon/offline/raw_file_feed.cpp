@@ -32,7 +32,7 @@ RawFileFeed::~RawFileFeed() {
 }
 
 Expected<bool> RawFileFeed::next(FeedRecord& record) {
-  record = FeedRecord{};
+  record.reset();
   if (!announced_) {
     announced_ = true;
     record.kind = FeedRecord::Kind::kDeviceAdded;

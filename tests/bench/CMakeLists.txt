@@ -8,3 +8,13 @@ foreach(src ${bench_sources})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE gaitd_warnings benchmark::benchmark_main gaitd_core gaitd_drivers gaitd_proto)
 endforeach()
+
+# Daemon and offline-analysis benchmarks (docs/PERFORMANCE.md "Offline analysis", "Daemon"): plain
+# programs driven by run_daemon_bench.sh, not Google Benchmark and not CTest (they take minutes and
+# start processes).
+add_executable(capture_merge capture_merge.cpp)
+target_link_libraries(capture_merge PRIVATE gaitd_warnings gaitd_proto nlohmann_json::nlohmann_json)
+add_executable(analyze_throughput analyze_throughput.cpp)
+target_link_libraries(analyze_throughput PRIVATE gaitd_warnings gaitd_offline gaitd_daemon)
+add_executable(daemon_bench daemon_bench.cpp)
+target_link_libraries(daemon_bench PRIVATE gaitd_warnings gaitd_daemon Threads::Threads)
