@@ -1,5 +1,5 @@
 // daemon_bench --gaitd PATH [--watchers N] [--sample-watchers M] [--duration S] [--segments K]
-//              [--scenario walk] [--rate 512] [--keep DIR]
+//              [--scenario walk] [--rate 512] [--warmup S] [--flush-ms MS] [--epoll] [--keep DIR]
 // Measures a real gaitd process (issue 4 §7) against three emulated devices on ptys that this
 // program owns, so it knows when every device byte was written:
 //
@@ -34,7 +34,9 @@
 #include <nlohmann/json.hpp>
 #include <poll.h>
 #include <signal.h>
+#include <sstream>
 #include <string>
+#include <sys/epoll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <sys/wait.h>
@@ -77,8 +79,11 @@ struct Device {
   std::uint64_t bytes_written = 0, bytes_dropped = 0;
   std::thread thread;
 
-  void run(const std::atomic<bool>& stop) {
+  // flush_ns > 0: hold the device's bytes and write them every flush_ns, as a USB-serial bridge's
+  // latency timer (FTDI: 1–16 ms) or a Bluetooth SPP link delivers them; 0: each frame at its time.
+  void run(const std::atomic<bool>& stop, std::int64_t flush_ns) {
     std::vector<std::uint8_t> out, pending;
+    std::int64_t next_flush = mono_ns() + flush_ns;
     std::array<std::uint8_t, 4096> buffer{};
     out.reserve(8192);
     const int fd = pty.master->fd();
@@ -91,7 +96,9 @@ struct Device {
         pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(excess));
         bytes_dropped += excess;
       }
-      if (!pending.empty()) {
+      const bool flush_due = flush_ns == 0 || mono_ns() >= next_flush;
+      if (flush_due && flush_ns > 0) next_flush += flush_ns * ((mono_ns() - next_flush) / flush_ns + 1);
+      if (!pending.empty() && flush_due) {
         auto n = pty.master->write_some(pending);
         const std::int64_t t = mono_ns();
         if (n && *n > 0) {
@@ -104,7 +111,8 @@ struct Device {
       const std::int64_t next = emulator->next_event_ns();
       std::int64_t wait = next == drivers::kNever ? 5'000'000 : next - mono_ns();
       wait = std::clamp<std::int64_t>(wait, 0, 5'000'000);
-      if (!pending.empty()) wait = std::min<std::int64_t>(wait, 200'000);
+      if (flush_ns > 0) wait = std::clamp<std::int64_t>(next_flush - mono_ns(), 0, wait);
+      if (!pending.empty() && flush_ns == 0) wait = std::min<std::int64_t>(wait, 200'000);
       pollfd pfd{fd, POLLIN, 0};
       const timespec ts{0, static_cast<long>(wait)};
       if (::ppoll(&pfd, 1, &ts, nullptr) > 0 && (pfd.revents & POLLIN)) {
@@ -131,34 +139,39 @@ struct Watcher {
   std::atomic<std::uint64_t> distance_count{0};  // read by the main thread to stop early
   std::thread thread;
 
+  std::vector<char> buf;
+  std::string carry;
   void run() {
-    std::vector<char> buf(samples ? 256 * 1024 : 16 * 1024);
-    std::string carry;
-    while (true) {
-      const ssize_t n = ::read(fd, buf.data(), buf.size());
-      if (n <= 0) break;
-      const std::int64_t t = mono_ns();
-      bytes += static_cast<std::uint64_t>(n);
-      const char* p = buf.data();
-      const char* end = p + n;
-      while (p < end) {
-        const char* nl = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
-        if (nl == nullptr) {
-          carry.append(p, end);
-          break;
-        }
-        std::string_view line(p, static_cast<std::size_t>(nl - p));
-        std::string joined;
-        if (!carry.empty()) {
-          joined = carry;
-          joined.append(line);
-          line = joined;
-          carry.clear();
-        }
-        classify(line, t);
-        p = nl + 1;
-      }
+    while (read_once()) {
     }
+  }
+  // One read() and the lines it completes, stamped with the time read() returned. False at EOF.
+  bool read_once() {
+    if (buf.empty()) buf.resize(samples ? 256 * 1024 : 16 * 1024);
+    const ssize_t n = ::read(fd, buf.data(), buf.size());
+    if (n <= 0) return n < 0 && errno == EINTR;
+    const std::int64_t t = mono_ns();
+    bytes += static_cast<std::uint64_t>(n);
+    const char* p = buf.data();
+    const char* end = p + n;
+    while (p < end) {
+      const char* nl = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
+      if (nl == nullptr) {
+        carry.append(p, end);
+        break;
+      }
+      std::string_view line(p, static_cast<std::size_t>(nl - p));
+      std::string joined;
+      if (!carry.empty()) {
+        joined = carry;
+        joined.append(line);
+        line = joined;
+        carry.clear();
+      }
+      classify(line, t);
+      p = nl + 1;
+    }
+    return true;
   }
   void classify(std::string_view line, std::int64_t t) {
     if (line.starts_with("{\"class\":\"SAMPLE\"")) {
@@ -295,6 +308,49 @@ ProcTimes proc_times(pid_t pid) {
   return r;
 }
 
+// utime+stime of every thread of pid, by name/tid, seconds.
+std::map<std::string, double> thread_times(pid_t pid) {
+  std::map<std::string, double> out;
+  const double tick = static_cast<double>(::sysconf(_SC_CLK_TCK));
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec)) {
+    std::ifstream stat(entry.path() / "stat");
+    std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+    const auto open = text.find('('), close = text.rfind(')');
+    if (open == std::string::npos || close == std::string::npos) continue;
+    // gaitd does not name its threads: tell them apart by id (the main thread's id is the pid).
+    const std::string name = text.substr(open + 1, close - open - 1) + "/" + entry.path().filename().string();
+    std::istringstream rest(text.substr(close + 2));
+    std::string field;
+    double utime = 0, stime = 0;
+    for (int i = 3; i <= 15 && rest >> field; ++i) {
+      if (i == 14) utime = std::stod(field);
+      if (i == 15) stime = std::stod(field);
+    }
+    out[name] += (utime + stime) / tick;
+  }
+  return out;
+}
+
+// Context switches (voluntary + involuntary) of every thread of pid, by name/tid: how often each
+// thread slept and woke, which is what costs CPU at 512 Hz.
+std::map<std::string, double> thread_switches(pid_t pid) {
+  std::map<std::string, double> out;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec)) {
+    std::ifstream status(entry.path() / "status");
+    std::string line, name;
+    double n = 0;
+    while (std::getline(status, line)) {
+      if (line.rfind("Name:", 0) == 0) name = line.substr(line.find_first_not_of(" \t", 5));
+      if (line.rfind("voluntary_ctxt_switches:", 0) == 0 || line.rfind("nonvoluntary_ctxt_switches:", 0) == 0)
+        n += std::stod(line.substr(line.find(':') + 1));
+    }
+    out[name + "/" + entry.path().filename().string()] = n;
+  }
+  return out;
+}
+
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return std::nan("");
   std::sort(v.begin(), v.end());
@@ -333,13 +389,26 @@ struct Replay final : drivers::SessionSink {
     (*p)->set_segment_observer(
         [this, index](const core::SegmentResult& r, std::span<const core::Vec3>, const core::EstimatorParams&) {
           (*closures)[{names[index], r.segment}] = {current_write_ns, r.t_end};
+          closed_now = true;
         });
     pipelines[index] = std::move(*p);
   }
+  // CPU time of process_sample() for the samples that closed a segment: the pipeline's own share
+  // of the latency (estimators, noise, result), measured in-process on this machine.
+  std::vector<double> closing_us;
+  bool closed_now = false;
   void on_sample(const core::RawSample& sample) override {
     ++samples;
-    if (sample.stream < pipelines.size() && pipelines[sample.stream])
+    if (sample.stream < pipelines.size() && pipelines[sample.stream]) {
+      closed_now = false;
+      timespec a{}, b{};
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
       pipelines[sample.stream]->process_sample(sample, events);
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+      if (closed_now)
+        closing_us.push_back(1e6 * static_cast<double>(b.tv_sec - a.tv_sec) +
+                             1e-3 * static_cast<double>(b.tv_nsec - a.tv_nsec));
+    }
   }
 };
 
@@ -352,6 +421,8 @@ struct Options {
   std::string scenario = "walk";
   double rate = 512.0;
   double warmup_s = 5.0;
+  double flush_ms = 0.0;
+  bool epoll = false;
   std::string keep;
 };
 
@@ -389,12 +460,17 @@ int main(int argc, char** argv) {
       o.rate = std::stod(value());
     else if (a == "--warmup")
       o.warmup_s = std::stod(value());
+    else if (a == "--flush-ms")
+      o.flush_ms = std::stod(value());
+    else if (a == "--epoll")
+      o.epoll = true;
     else if (a == "--keep")
       o.keep = value();
     else {
-      std::fprintf(stderr,
-                   "usage: daemon_bench --gaitd PATH [--watchers N] [--sample-watchers M] [--duration S] "
-                   "[--segments K] [--scenario walk] [--rate 512] [--warmup S] [--keep DIR]\n");
+      std::fprintf(
+          stderr,
+          "usage: daemon_bench --gaitd PATH [--watchers N] [--sample-watchers M] [--duration S] "
+          "[--segments K] [--scenario walk] [--rate 512] [--warmup S] [--flush-ms MS] [--epoll] [--keep DIR]\n");
       return 2;
     }
   }
@@ -454,7 +530,9 @@ int main(int argc, char** argv) {
   }
 
   std::atomic<bool> stop_devices{false};
-  for (auto& dev : devices) dev->thread = std::thread([&stop_devices, d = dev.get()] { d->run(stop_devices); });
+  const auto flush_ns = static_cast<std::int64_t>(o.flush_ms * 1e6);
+  for (auto& dev : devices)
+    dev->thread = std::thread([&stop_devices, flush_ns, d = dev.get()] { d->run(stop_devices, flush_ns); });
 
   const std::string log_path = dir + "/gaitd.log";
   const pid_t pid = ::fork();
@@ -523,11 +601,41 @@ int main(int argc, char** argv) {
     }
     watchers.push_back(std::move(w));
   }
-  for (auto& w : watchers) w->thread = std::thread([p = w.get()] { p->run(); });
+  // DISTANCE watchers: a thread each (independent clients), or with --epoll one thread reading all
+  // of them as their sockets become readable (isolates gaitd's fan-out from 50 client wake-ups).
+  std::thread epoll_thread;
+  const int epfd = o.epoll ? ::epoll_create1(EPOLL_CLOEXEC) : -1;
+  for (auto& w : watchers) {
+    if (o.epoll && !w->samples) {
+      epoll_event ev{};
+      ev.events = EPOLLIN;
+      ev.data.ptr = w.get();
+      ::epoll_ctl(epfd, EPOLL_CTL_ADD, w->fd, &ev);
+    } else {
+      w->thread = std::thread([p = w.get()] { p->run(); });
+    }
+  }
+  if (o.epoll)
+    epoll_thread = std::thread([epfd, open = o.watchers] {
+      std::array<epoll_event, 64> events{};
+      int remaining = open;
+      while (remaining > 0) {
+        const int n = ::epoll_wait(epfd, events.data(), static_cast<int>(events.size()), 1000);
+        for (int i = 0; i < n; ++i) {
+          auto* w = static_cast<Watcher*>(events[static_cast<std::size_t>(i)].data.ptr);
+          if (!w->read_once()) {
+            ::epoll_ctl(epfd, EPOLL_CTL_DEL, w->fd, nullptr);
+            --remaining;
+          }
+        }
+      }
+    });
 
   // Warm-up, then the measured window.
   std::this_thread::sleep_for(std::chrono::duration<double>(o.warmup_s));
   const ProcTimes p0 = proc_times(pid);
+  const auto threads0 = thread_times(pid);
+  const auto switches0 = thread_switches(pid);
   const std::int64_t w0 = mono_ns();
   while (mono_ns() - w0 < static_cast<std::int64_t>(o.duration_s * 1e9)) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -536,17 +644,21 @@ int main(int argc, char** argv) {
       break;
   }
   const ProcTimes p1 = proc_times(pid);
+  const auto threads1 = thread_times(pid);
+  const auto switches1 = thread_switches(pid);
   const double window_s = 1e-9 * static_cast<double>(mono_ns() - w0);
   const nlohmann::json stats = request(socket, {{"cmd", "stats"}}, "STATS");
   stop_all();  // gaitd closes every client: the watcher threads see EOF
-  for (auto& w : watchers) {
+  for (auto& w : watchers)
     if (w->thread.joinable()) w->thread.join();
-    ::close(w->fd);
-  }
+  if (epoll_thread.joinable()) epoll_thread.join();
+  if (epfd >= 0) ::close(epfd);
+  for (auto& w : watchers) ::close(w->fd);
 
   // Replay every device's link log to find each segment's closing write.
   std::map<std::pair<std::string, std::uint32_t>, Closure> closures;
   std::uint64_t replay_samples = 0;
+  std::vector<double> closing_us;
   for (auto& dev : devices) {
     Replay replay;
     replay.config = pipeline_config;
@@ -564,12 +676,14 @@ int main(int argc, char** argv) {
       }
     }
     replay_samples += replay.samples;
+    closing_us.insert(closing_us.end(), replay.closing_us.begin(), replay.closing_us.end());
   }
 
   // Latencies.
   std::vector<double> all_us, first_us, last_us;
   std::map<std::pair<std::string, std::uint32_t>, std::pair<double, double>> per_segment;  // min, max
-  std::uint64_t unmatched = 0, t_end_mismatch = 0, distance_lines = 0;
+  std::uint64_t unmatched = 0, t_end_mismatch = 0, distance_lines = 0, closed_at_shutdown = 0;
+  std::string unmatched_example, distance_example;
   for (auto& w : watchers) {
     for (const auto& [t_read, line] : w->distance_lines) {
       ++distance_lines;
@@ -581,9 +695,16 @@ int main(int argc, char** argv) {
       const std::pair<std::string, std::uint32_t> key{j.value("stream", ""), j.value("segment", 0u)};
       auto it = closures.find(key);
       if (it == closures.end()) {
+        // Segments that gaitd closes at shutdown (device_lost) have no closing sample.
+        if (line.find("device_lost") != std::string::npos) {
+          ++closed_at_shutdown;
+          continue;
+        }
         ++unmatched;
+        if (unmatched_example.empty()) unmatched_example = line;
         continue;
       }
+      if (distance_example.empty()) distance_example = line;
       if (std::abs(j.value("t_end", -1.0) - it->second.t_end) > 1e-9) {
         ++t_end_mismatch;
         continue;
@@ -625,16 +746,34 @@ int main(int argc, char** argv) {
   }
 
   const double cpu_pct = 100.0 * (p1.cpu_s - p0.cpu_s) / window_s;
-  std::printf("devices=%zu rate_hz=%g scenario=%s watchers=%d sample_watchers=%d startup_s=%.2f window_s=%.1f\n",
-              devices.size(), o.rate, o.scenario.c_str(), o.watchers, o.sample_watchers, startup_s, window_s);
+  std::printf(
+      "devices=%zu rate_hz=%g scenario=%s flush_ms=%g epoll=%d watchers=%d sample_watchers=%d startup_s=%.2f "
+      "window_s=%.1f\n",
+      devices.size(), o.rate, o.scenario.c_str(), o.flush_ms, o.epoll ? 1 : 0, o.watchers, o.sample_watchers, startup_s,
+      window_s);
   std::printf("gaitd_cpu_pct=%.3f gaitd_cpu_s=%.3f gaitd_vmrss_kb=%ld gaitd_vmhwm_kb=%ld gaitd_threads=%d\n", cpu_pct,
               p1.cpu_s - p0.cpu_s, p1.rss_kb, p1.hwm_kb, p1.threads);
+  std::printf("gaitd_thread_cpu_pct");
+  for (const auto& [name, t1] : threads1) {
+    const auto it = threads0.find(name);
+    std::printf(" %s=%.2f", name.c_str(), 100.0 * (t1 - (it == threads0.end() ? 0.0 : it->second)) / window_s);
+  }
+  std::printf("\n");
+  std::printf("gaitd_thread_switches_per_s");
+  for (const auto& [name, n1] : switches1) {
+    const auto it = switches0.find(name);
+    std::printf(" %s=%.0f", name.c_str(), (n1 - (it == switches0.end() ? 0.0 : it->second)) / window_s);
+  }
+  std::printf("\n");
   std::printf("device_bytes=%" PRIu64 " device_bytes_dropped=%" PRIu64 " replay_samples=%" PRIu64
               " closed_segments=%zu\n",
               device_bytes, device_dropped, replay_samples, closures.size());
   if (o.watchers > 0) {
-    std::printf("distance_lines=%" PRIu64 " segments=%zu unmatched=%" PRIu64 " t_end_mismatch=%" PRIu64 "\n",
-                distance_lines, per_segment.size(), unmatched, t_end_mismatch);
+    std::printf("distance_lines=%" PRIu64 " segments=%zu unmatched=%" PRIu64 " t_end_mismatch=%" PRIu64
+                " closed_at_shutdown=%" PRIu64 "\n",
+                distance_lines, per_segment.size(), unmatched, t_end_mismatch, closed_at_shutdown);
+    if (!unmatched_example.empty()) std::printf("unmatched_example=%s\n", unmatched_example.c_str());
+    if (!distance_example.empty()) std::printf("distance_example=%s\n", distance_example.c_str());
     auto row = [](const char* name, const std::vector<double>& v) {
       std::printf("latency_%s_us n=%zu p50=%.0f p90=%.0f p99=%.0f max=%.0f\n", name, v.size(), percentile(v, 50),
                   percentile(v, 90), percentile(v, 99),
@@ -643,6 +782,7 @@ int main(int argc, char** argv) {
     row("all", all_us);
     row("first_watcher", first_us);
     row("last_watcher", last_us);
+    row("closing_sample_cpu", closing_us);  // in-process StreamPipeline, not gaitd
   }
   if (o.sample_watchers > 0) {
     std::printf("sample_lines=%" PRIu64 " per_watcher_min=%" PRIu64 " per_watcher_max=%" PRIu64
