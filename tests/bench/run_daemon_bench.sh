@@ -8,8 +8,10 @@
 #          60 minutes long; `gaitctl analyze CAPTURE --output /dev/null` timed by /usr/bin/time (CPU,
 #          max RSS); analyze_throughput for the phase breakdown; the NumPy reference on the same
 #          segments (analyze_numpy.py).
-# daemon:  daemon_bench against a real gaitd: latency with 50 DISTANCE watchers (≥ 200 segments),
-#          CPU/RSS with 3 watchers over 40 s, fan-out to 200 SAMPLE watchers over 30 s.
+# daemon:  daemon_bench against a real gaitd: latency with 50 DISTANCE watchers (≥ 200 segments;
+#          a thread per watcher, then all on one epoll thread), CPU/RSS with 3 watchers over 40 s
+#          (devices writing each frame at its time, then in 4 ms chunks like a USB-serial bridge),
+#          fan-out to 200 SAMPLE watchers over 30 s.
 # --quick: 2- and 6-minute captures, shorter daemon runs (a smoke run, not the documented numbers).
 # Prints each result with the load average at that moment (the machine is shared; say so).
 set -euo pipefail
@@ -78,7 +80,7 @@ if [[ -z "$only" || "$only" == analyze ]]; then
     # The product command, as a user runs it (rows written to /dev/null).
     /usr/bin/time -f "gaitctl_analyze user_s=%U sys_s=%S wall_s=%e maxrss_kb=%M" \
       "$gaitctl" analyze "$cap" --output /dev/null --no-progress 2>&1 | tail -1
-    "$bench/analyze_throughput" "$cap"
+    "$bench/analyze_throughput" "$cap" --repeat 3
     echo "   [load $(load)]"
   done
   echo
@@ -91,17 +93,20 @@ fi
 
 if [[ -z "$only" || "$only" == daemon ]]; then
   echo
-  echo "== gaitd: latency, 3 devices x 512 Hz, 50 DISTANCE watchers =="
   if [[ $quick -eq 1 ]]; then segs=30; dur=60; cpu_dur=15; fan_dur=10; else segs=200; dur=400; cpu_dur=40; fan_dur=30; fi
-  echo "[load $(load)]"
-  "$bench/daemon_bench" --gaitd "$gaitd" --watchers 50 --segments "$segs" --duration "$dur" --scenario walk
-  echo "[load $(load)]"
+  run() {
+    echo "-- daemon_bench $* [load $(load)]"
+    "$bench/daemon_bench" --gaitd "$gaitd" --scenario walk "$@" | grep -v '^distance_example='
+    echo "   [load $(load)]"
+  }
+  echo "== gaitd: latency, 3 devices x 512 Hz, 50 DISTANCE watchers (a thread each; then one epoll thread) =="
+  run --watchers 50 --segments "$segs" --duration "$dur"
+  run --watchers 50 --epoll --segments "$segs" --duration "$dur"
   echo
-  echo "== gaitd: CPU and RSS, 3 devices x 512 Hz, 3 DISTANCE watchers, ${cpu_dur} s =="
-  "$bench/daemon_bench" --gaitd "$gaitd" --watchers 3 --duration "$cpu_dur" --scenario walk
-  echo "[load $(load)]"
+  echo "== gaitd: CPU and RSS, 3 devices x 512 Hz, 3 DISTANCE watchers, ${cpu_dur} s (per-frame writes; 4 ms chunks) =="
+  run --watchers 3 --duration "$cpu_dur"
+  run --watchers 3 --duration "$cpu_dur" --flush-ms 4
   echo
   echo "== gaitd: fan-out, 200 SAMPLE watchers (decimation 1), ${fan_dur} s =="
-  "$bench/daemon_bench" --gaitd "$gaitd" --watchers 0 --sample-watchers 200 --duration "$fan_dur" --scenario walk
-  echo "[load $(load)]"
+  run --watchers 0 --sample-watchers 200 --duration "$fan_dur"
 fi
