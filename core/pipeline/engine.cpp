@@ -6,8 +6,7 @@ struct PipelineEngine::Slot {
   std::unique_ptr<StreamInput> input;
   std::unique_ptr<StreamPipeline> pipeline;
   // Mirrors of the pipeline's counters, refreshed after each batch, readable from any thread.
-  std::atomic<std::uint64_t> samples{0}, rejected{0}, lost{0}, segments{0}, discarded{0}, calibrations{0},
-      refusals{0};
+  std::atomic<std::uint64_t> samples{0}, rejected{0}, lost{0}, segments{0}, discarded{0}, calibrations{0}, refusals{0};
   bool removed = false;  // pipeline thread only
 };
 
@@ -49,8 +48,36 @@ bool StreamInput::push(const StreamItem& item) {
     dropped_.fetch_add(1, std::memory_order_relaxed);
     return false;
   }
-  engine_.wake();
+  engine_.pushed();
   return true;
+}
+
+void PipelineEngine::pushed() {
+  pending_.fetch_add(1, std::memory_order_seq_cst);
+  if (producer_drain_.load(std::memory_order_acquire))
+    drain_here();
+  else
+    wake();
+}
+
+void PipelineEngine::drain_here() {
+  // Dekker-style with the holder's release below: our count of the item is ordered before our
+  // try for draining_, the holder's release before its look at pending_, so either we get
+  // draining_ or the holder sees our item and goes round again. Nobody ever waits for anybody.
+  while (!draining_.exchange(true, std::memory_order_seq_cst)) {
+    // stop() turns producer draining off before its final drain; a late producer leaves the rest
+    // to it (or, after it, to nobody, as for any push after stop()).
+    if (!producer_drain_.load(std::memory_order_acquire)) {
+      draining_.store(false, std::memory_order_seq_cst);
+      wake();
+      return;
+    }
+    if (control_pending_.load(std::memory_order_acquire)) apply_controls();
+    while (drain_once()) {
+    }
+    draining_.store(false, std::memory_order_seq_cst);
+    if (pending_.load(std::memory_order_seq_cst) <= 0) return;
+  }
 }
 
 bool StreamInput::push_sample(const RawSample& sample) {
@@ -73,18 +100,24 @@ PipelineEngine::PipelineEngine(PipelineConfig config, Options options)
   for (auto& slot : slots_) slot.store(nullptr);
 }
 
-PipelineEngine::~PipelineEngine() { stop(); }
+PipelineEngine::~PipelineEngine() {
+  stop();
+}
 
-void PipelineEngine::set_output_callback(std::function<void()> callback) { on_output_ = std::move(callback); }
+void PipelineEngine::set_output_callback(std::function<void()> callback) {
+  on_output_ = std::move(callback);
+}
 
 void PipelineEngine::start() {
   if (thread_.joinable()) return;
   stop_.store(false);
   thread_ = std::thread([this] { run(); });
+  producer_drain_.store(options_.producer_drain, std::memory_order_release);
 }
 
 void PipelineEngine::stop() {
   if (!thread_.joinable()) return;
+  producer_drain_.store(false, std::memory_order_release);
   stop_.store(true);
   work_seq_.fetch_add(1);
   work_seq_.notify_one();
@@ -177,6 +210,7 @@ bool PipelineEngine::drain_once() {
     if (n == 0) continue;
     any = true;
     items_.fetch_add(n, std::memory_order_relaxed);
+    pending_.fetch_sub(static_cast<std::int64_t>(n), std::memory_order_relaxed);
     const StreamCounters& c = slot->pipeline->counters();
     slot->samples.store(c.samples, std::memory_order_relaxed);
     slot->rejected.store(c.rejected, std::memory_order_relaxed);
@@ -193,24 +227,46 @@ bool PipelineEngine::drain_once() {
 
 void PipelineEngine::run() {
   while (true) {
-    if (control_pending_.load(std::memory_order_acquire)) apply_controls();
-    if (drain_once()) continue;
+    bool worked = false;
+    // A producer may be draining (producer_drain): then the items are its, and so is the re-check.
+    const bool acquired = !draining_.exchange(true, std::memory_order_seq_cst);
+    if (acquired) {
+      if (control_pending_.load(std::memory_order_acquire)) apply_controls();
+      worked = drain_once();
+      draining_.store(false, std::memory_order_seq_cst);
+      // A producer that pushed while this thread held draining_ left its item to it (drain_here).
+      if (!worked && pending_.load(std::memory_order_seq_cst) > 0) worked = true;
+    }
+    if (worked) continue;
     if (stop_.load()) break;
     const std::uint32_t seq = work_seq_.load(std::memory_order_acquire);
     sleeping_.store(true, std::memory_order_relaxed);
     std::atomic_thread_fence(std::memory_order_seq_cst);
     bool work = control_pending_.load(std::memory_order_relaxed) || stop_.load();
-    for (Slot* slot : active_) work = work || slot->input->ring_.read_available() > 0;
+    // Without producer draining the items are this thread's to notice. With it, producers process
+    // them, and looking here would spin while one does.
+    if (!producer_drain_.load(std::memory_order_relaxed)) work = work || pending_.load() > 0;
+    if (work && !acquired) {
+      // A control change arrived while a producer holds draining_: it applies it at its next
+      // batch, or this thread does once the producer lets go (a batch, microseconds).
+      sleeping_.store(false, std::memory_order_relaxed);
+      std::this_thread::yield();
+      continue;
+    }
     if (!work) {
       work_seq_.wait(seq, std::memory_order_acquire);
       wakeups_.fetch_add(1, std::memory_order_relaxed);
     }
     sleeping_.store(false, std::memory_order_relaxed);
   }
-  // Final drain so nothing queued before stop() is lost.
+  // Final drain so nothing queued before stop() is lost. stop() has turned producer draining off,
+  // so a producer still inside drain_here finishes its batch and hands over: wait for that (once,
+  // at shutdown; a batch is bounded).
+  while (draining_.exchange(true, std::memory_order_seq_cst)) std::this_thread::yield();
   if (control_pending_.load()) apply_controls();
   while (drain_once()) {
   }
+  draining_.store(false, std::memory_order_seq_cst);
 }
 
 EngineCounters PipelineEngine::counters() const {

@@ -19,9 +19,9 @@
 namespace gaitd::core {
 
 struct EngineCounters {
-  std::uint64_t items = 0;            // items processed
-  std::uint64_t events = 0;           // events published
-  std::uint64_t dropped_events = 0;   // events lost because the output ring was full (never silent: counted)
+  std::uint64_t items = 0;           // items processed
+  std::uint64_t events = 0;          // events published
+  std::uint64_t dropped_events = 0;  // events lost because the output ring was full (never silent: counted)
   std::uint64_t wakeups = 0;
 };
 
@@ -53,8 +53,14 @@ class PipelineEngine {
     std::size_t output_capacity = 8192;  // events
     // Set on every stream's pipeline (StreamPipeline::set_segment_observer), e.g. to build SEGMENT
     // profiles. Runs on the pipeline thread.
-    std::function<void(StreamId, const SegmentResult&, std::span<const Vec3>, const EstimatorParams&)>
-        segment_observer;
+    std::function<void(StreamId, const SegmentResult&, std::span<const Vec3>, const EstimatorParams&)> segment_observer;
+    // While the engine runs, a producer whose push finds nobody processing runs the pipelines
+    // itself (it becomes, for that batch, the rings' one consumer and the output ring's one
+    // producer) instead of waking the pipeline thread. Measured with 3 devices at 512 Hz
+    // (docs/PERFORMANCE.md "Daemon"): the pipeline thread's ≈ 1 500 futex wake-ups a second were
+    // ≈ a third of gaitd's CPU and one cross-CPU hand-off of every DISTANCE's latency. The thread
+    // remains for control changes and the final drain. Off: every item goes through the thread.
+    bool producer_drain = true;
   };
   PipelineEngine(PipelineConfig config, Options options);
   explicit PipelineEngine(PipelineConfig config) : PipelineEngine(std::move(config), Options()) {}
@@ -85,6 +91,8 @@ class PipelineEngine {
   void run();
   void apply_controls();
   void wake();
+  void pushed();
+  void drain_here();
   bool drain_once();
 
   static constexpr std::size_t kMaxStreams = 256;
@@ -101,6 +109,12 @@ class PipelineEngine {
   std::vector<Control> controls_;
   std::atomic<bool> control_pending_{false};
 
+  // Who processes: exactly one thread at a time holds draining_ (the pipeline thread or a producer
+  // in drain_here); pending_ counts items pushed and not yet processed (it may dip below zero for a
+  // moment: a drainer can pop an item before its producer counted it).
+  std::atomic<bool> draining_{false};
+  std::atomic<bool> producer_drain_{false};  // Options::producer_drain, while started and not stopping
+  std::atomic<std::int64_t> pending_{0};
   std::atomic<std::uint32_t> work_seq_{0};
   std::atomic<bool> sleeping_{false};
   std::atomic<bool> stop_{false};
