@@ -41,6 +41,7 @@ class RingSink final : public EventSink {
 };
 
 constexpr std::size_t kBatch = 256;
+constexpr int kProducerRounds = 4;  // drain_once passes a producer makes per push at most
 }  // namespace
 
 bool StreamInput::push(const StreamItem& item) {
@@ -64,7 +65,10 @@ void PipelineEngine::drain_here() {
   // Dekker-style with the holder's release below: our count of the item is ordered before our
   // try for draining_, the holder's release before its look at pending_, so either we get
   // draining_ or the holder sees our item and goes round again. Nobody ever waits for anybody.
-  while (!draining_.exchange(true, std::memory_order_seq_cst)) {
+  // A few rounds at most: a producer must get back to its device, and stop() must get draining_
+  // even while producers outpace the pipelines (a flood); a backlog goes to the pipeline thread.
+  for (int round = 0; round < kProducerRounds; ++round) {
+    if (draining_.exchange(true, std::memory_order_seq_cst)) return;
     // stop() turns producer draining off before its final drain; a late producer leaves the rest
     // to it (or, after it, to nobody, as for any push after stop()).
     if (!producer_drain_.load(std::memory_order_acquire)) {
@@ -73,11 +77,11 @@ void PipelineEngine::drain_here() {
       return;
     }
     if (control_pending_.load(std::memory_order_acquire)) apply_controls();
-    while (drain_once()) {
-    }
+    drain_once();
     draining_.store(false, std::memory_order_seq_cst);
     if (pending_.load(std::memory_order_seq_cst) <= 0) return;
   }
+  wake();
 }
 
 bool StreamInput::push_sample(const RawSample& sample) {
@@ -243,13 +247,17 @@ void PipelineEngine::run() {
     const std::uint32_t seq = work_seq_.load(std::memory_order_acquire);
     sleeping_.exchange(1, std::memory_order_acq_rel);  // see wake()
     bool work = control_pending_.load(std::memory_order_relaxed) || stop_.load();
-    // Without producer draining the items are this thread's to notice. With it, producers process
-    // them, and looking here would spin while one does.
-    if (!producer_drain_.load(std::memory_order_relaxed)) work = work || pending_.load() > 0;
+    // Without producer draining the items are this thread's to notice. With it, they are the
+    // producers' unless nobody holds draining_ (a producer handed a backlog over, see drain_here):
+    // looking at pending_ while a producer drains would spin.
+    if (!producer_drain_.load(std::memory_order_relaxed))
+      work = work || pending_.load() > 0;
+    else
+      work = work || (pending_.load(std::memory_order_seq_cst) > 0 && !draining_.load(std::memory_order_seq_cst));
     if (work && !acquired) {
       // A control change arrived while a producer holds draining_: it applies it at its next
       // batch, or this thread does once the producer lets go (a batch, microseconds).
-      sleeping_.store(false, std::memory_order_relaxed);
+      sleeping_.store(0, std::memory_order_relaxed);
       std::this_thread::yield();
       continue;
     }

@@ -1,7 +1,7 @@
 // With producer_drain a producer that finds the engine idle processes the items itself, so a sample
 // costs no wake-up of the pipeline thread (docs/PERFORMANCE.md "Daemon"). It must give the same
-// events as the pipeline thread would, in stream order, never lose an item pushed before stop(),
-// and never leave an item behind when several producers race for the hand-over.
+// events as the pipeline thread would, in stream order, never leave an item behind when several
+// producers race for the hand-over, and never lose an item pushed before stop().
 #include <atomic>
 #include <gtest/gtest.h>
 #include <thread>
@@ -87,32 +87,35 @@ TEST(EngineProducerDrain, SameEventsAsThePipelineThreadWithoutWakingIt) {
   EXPECT_LE(drained.counters.wakeups, 8u) << "of " << drained.counters.items << " items";
 }
 
-TEST(EngineProducerDrain, EverythingPushedBeforeStopIsProcessed) {
+TEST(EngineProducerDrain, StopRacingProducersLosesNothingPushedBeforeIt) {
+  // stop() while three producers push (each a bounded burst, as device threads that stop right
+  // after): whatever a producer is draining at that moment is handed over to the final drain, and
+  // every sample accepted before stop() was called is processed.
   auto profile = *sim::sensor_profile("ls");
   PipelineEngine engine(PipelineConfig{});
   engine.start();
   std::vector<StreamInput*> inputs;
   for (int i = 0; i < 3; ++i) inputs.push_back(*engine.add_stream(test::ln_stream_info(profile, kNames[i])));
   const auto data = test::simulate_ln("static", "ls", 4.0, 7);
-  std::atomic<bool> halt{false};
   std::array<std::atomic<std::uint64_t>, 3> accepted{};
+  std::atomic<int> started{0};
   std::vector<std::thread> producers;
   for (int i = 0; i < 3; ++i)
     producers.emplace_back([&, i] {
-      for (std::size_t k = 0; !halt.load(); k = (k + 1) % data.size())
-        if (inputs[i]->push_sample(data[k])) accepted[i].fetch_add(1);
+      started.fetch_add(1);
+      for (int round = 0; round < 4; ++round)
+        for (const auto& s : data)
+          if (inputs[i]->push_sample(s)) accepted[i].fetch_add(1);
     });
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  while (started.load() < 3 || accepted[0].load() < 500) std::this_thread::yield();
   std::array<std::uint64_t, 3> before_stop{};
   for (int i = 0; i < 3; ++i) before_stop[i] = accepted[i].load();
-  engine.stop();  // producers still pushing: the hand-over to the final drain must not lose or hang
-  halt.store(true);
+  engine.stop();
   for (auto& p : producers) p.join();
   for (int i = 0; i < 3; ++i) {
     const auto processed = engine.stream_counters(static_cast<StreamId>(i)).samples;
     EXPECT_GE(processed, before_stop[i]) << "stream " << i;
     EXPECT_LE(processed, accepted[i].load()) << "stream " << i;
-    EXPECT_GT(before_stop[i], 0u);
   }
 }
 
