@@ -8,4 +8,4 @@ gaitd_test(test_estimate_noise_weights SOURCES test_noise_weights.cpp LIBS gaitd
 gaitd_test(test_estimate_noise_monte_carlo SOURCES test_noise_monte_carlo.cpp LIBS gaitd_core LABELS unit
            TIMEOUT 1200)
 gaitd_test(test_estimate_ofi_search SOURCES test_ofi_search.cpp LIBS gaitd_core LABELS unit)
-gaitd_test(test_estimate_allocation SOURCES test_estimator_allocation.cpp counting_new.cpp LIBS gaitd_core LABELS unit)
+gaitd_test(test_estimate_allocation SOURCES test_estimator_allocation.cpp LIBS gaitd_core gaitd_test_counting_new LABELS unit)

@@ -7,16 +7,13 @@
 #include "core/estimate/noise.hpp"
 #include "core/estimate/ofi_search.hpp"
 #include "test_support.hpp"
-
-// counting_new.cpp replaces the global operator new (in its own translation unit, so the compiler
-// never inlines a malloc-based new next to a free-based delete and warns about the pair).
-std::size_t gaitd_test_allocation_count();
+#include "tests/support/counting_new.hpp"
 
 namespace gaitd::core {
 namespace {
 
 std::size_t allocations() {
-  return gaitd_test_allocation_count();
+  return gaitd::test::allocation_count();
 }
 
 TEST(EstimatorAllocation, CountingOperatorNewSeesAllocations) {

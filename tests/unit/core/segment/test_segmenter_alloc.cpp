@@ -1,41 +1,11 @@
 // push() never allocates: global operator new is counted (this executable only) while the real
 // chain's samples go through a segmenter in every mode, including marks, closes, discards,
 // too-long segments and a device loss.
-#include <atomic>
-#include <cstdlib>
 #include <gtest/gtest.h>
-#include <new>
 
 #include "core/segment/segmenter.hpp"
+#include "tests/support/counting_new.hpp"
 #include "tests/unit/core/segment/chain.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-// Not inlined: GCC would otherwise see free() applied to what it knows as operator new's result
-// and warn (-Wmismatched-new-delete), though this pair allocates with malloc itself.
-[[gnu::noinline]] void release(void* p) noexcept { std::free(p); }
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) {
-  return operator new(size);
-}
-void operator delete(void* p) noexcept {
-  release(p);
-}
-void operator delete[](void* p) noexcept {
-  release(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  release(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  release(p);
-}
 
 namespace gaitd::core {
 namespace {
@@ -52,7 +22,7 @@ TEST(SegmenterAllocations, PushNeverAllocates) {
     config.window_s = 0.7;
     Segmenter seg(config, std::nullopt, chain.fs, chain.sigma);
     int events[4] = {};
-    const long before = g_allocations.load();
+    const auto before = gaitd::test::allocation_count();
     for (std::size_t k = 0; k < chain.samples.size(); ++k) {
       if (k % 1500 == 0) seg.mark(chain.samples[k].t);
       MotionSample s = chain.samples[k];
@@ -61,15 +31,15 @@ TEST(SegmenterAllocations, PushNeverAllocates) {
       ++events[static_cast<int>(seg.push(s))];
       if (k == chain.samples.size() / 2) ++events[static_cast<int>(seg.flush_lost())];
     }
-    const long after = g_allocations.load();
-    EXPECT_EQ(after - before, 0) << "mode " << static_cast<int>(mode);
+    const auto after = gaitd::test::allocation_count();
+    EXPECT_EQ(after - before, 0u) << "mode " << static_cast<int>(mode);
     EXPECT_GT(events[static_cast<int>(SegmentEvent::kClosed)], 10);
     EXPECT_GT(events[static_cast<int>(SegmentEvent::kOpened)], 10);
   }
   // The counter works: a vector allocates.
-  const long before = g_allocations.load();
+  const auto before = gaitd::test::allocation_count();
   std::vector<int> v(10);
-  EXPECT_GT(g_allocations.load() - before, 0);
+  EXPECT_GT(gaitd::test::allocation_count() - before, 0u);
 }
 
 }  // namespace
