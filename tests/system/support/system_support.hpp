@@ -11,7 +11,6 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <regex>
 #include <set>
 #include <signal.h>
 #include <sstream>
@@ -154,8 +153,15 @@ inline CommandResult run_command(const std::filesystem::path& dir, std::vector<s
 // The line without its wall-clock "time" member (PROTOCOL.md: `time` is informative only; a replay
 // gives byte-identical objects apart from it). The encoder writes it as `"time":"<ISO-8601>"`.
 inline std::string strip_time(const std::string& line) {
-  static const std::regex time_member(R"(,"time":"[^"]*")");
-  return std::regex_replace(line, time_member, "");
+  // Not std::regex: GCC 12's <regex> trips -Wmaybe-uninitialized in the ASan build (-Werror).
+  static constexpr std::string_view kKey = R"(,"time":")";
+  std::string out = line;
+  for (std::size_t at = out.find(kKey); at != std::string::npos; at = out.find(kKey, at)) {
+    const std::size_t end = out.find('"', at + kKey.size());
+    if (end == std::string::npos) break;
+    out.erase(at, end + 1 - at);
+  }
+  return out;
 }
 
 inline std::vector<std::string> split_lines(const std::string& text) {
