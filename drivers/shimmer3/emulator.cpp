@@ -894,9 +894,10 @@ std::int64_t Shimmer3Emulator::next_event_ns() const {
   const FaultConfig& f = config_.faults;
   if (epoch_set_ && f.disconnect_at_s >= 0.0) {
     const std::int64_t down = epoch_ns_ + static_cast<std::int64_t>(f.disconnect_at_s * kNsPerS);
-    if (!link_down_)
+    // The disconnect happens once: after a reconnect its time is past, not an event.
+    if (!disconnect_seen_)
       next = std::min(next, down);
-    else if (f.reconnect_after_s >= 0.0)
+    else if (link_down_ && f.reconnect_after_s >= 0.0)
       next = std::min(next, down + static_cast<std::int64_t>(f.reconnect_after_s * kNsPerS));
   }
   return next;

@@ -210,6 +210,7 @@ void XsensEmulator::ensure_powered(std::int64_t now_ns) {
 void XsensEmulator::update_connection(std::int64_t now_ns) {
   const bool c = connected(now_ns);
   if (!c && was_connected_) {
+    disconnected_ = true;
     state_ = State::kOff;
     commands_.clear();
     host_.reset();
@@ -281,7 +282,8 @@ std::int64_t XsensEmulator::next_event_ns() const {
   if (ever_powered_ && f.disconnect_at_s >= 0.0) {
     const auto at = first_power_ns_ + static_cast<std::int64_t>(f.disconnect_at_s * 1e9);
     const auto back = f.reconnect_after_s >= 0.0 ? at + static_cast<std::int64_t>(f.reconnect_after_s * 1e9) : kNever;
-    if (was_connected_ && at > 0) next = std::min(next, at);
+    // The disconnect happens once: after it (and a reconnect) its time is past, not an event.
+    if (was_connected_ && !disconnected_ && at > 0) next = std::min(next, at);
     if (!was_connected_) next = std::min(next, back);
   }
   return next;

@@ -120,6 +120,7 @@ class XsensEmulator final : public Emulator {
   State state_ = State::kOff;
   bool ever_powered_ = false;
   bool was_connected_ = true;
+  bool disconnected_ = false;  // the fault's disconnect has happened (it happens once)
   bool goto_config_blocked_ = false;
   bool was_reset_ = false;
   std::int64_t first_power_ns_ = 0;

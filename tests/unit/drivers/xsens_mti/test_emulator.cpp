@@ -297,6 +297,22 @@ TEST(XsensEmulator, UnknownModelAndBadRatesAreRefused) {
   EXPECT_EQ(XsensEmulator::create(c, {}, &why), nullptr);
 }
 
+TEST(XsensEmulator, AfterADisconnectAndReconnectTheNextEventIsInTheFuture) {
+  // A past disconnect time reported as the next event made EmulatorHost poll with a zero timeout
+  // (a busy spin) for the rest of the run.
+  EmulatorConfig c = config("mti-legacy");
+  c.rate_hz = 120;
+  c.faults.disconnect_at_s = 0.2;
+  c.faults.reconnect_after_s = 0.3;
+  Bench b(c);
+  Bytes out;
+  std::int64_t t = 0;
+  for (; t <= 1000 * kMs; t += 10 * kMs) b.emulator->advance(t, out);  // fixed steps: no spin if it fails
+  t -= 10 * kMs;
+  EXPECT_TRUE(b.emulator->connected(t));
+  EXPECT_GT(b.emulator->next_event_ns(), t);
+}
+
 TEST(XsensEmulator, SensorProfileVariantIsHonouredAndUnknownOnesRefused) {
   std::string why;
   EmulatorConfig c = config("mti-legacy");
