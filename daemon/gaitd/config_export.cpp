@@ -3,6 +3,8 @@
 #include <charconv>
 #include <sstream>
 
+#include "proto/messages/encode.hpp"
+
 namespace gaitd::daemon {
 namespace {
 
@@ -27,18 +29,6 @@ const char* mode_name(core::SegmentationMode m) {
   return "motion";
 }
 
-const char* axis_name(core::Axis a) {
-  switch (a) {
-    case core::Axis::kX:
-      return "x";
-    case core::Axis::kY:
-      return "y";
-    case core::Axis::kZ:
-      return "z";
-  }
-  return "z";
-}
-
 }  // namespace
 
 std::string export_pipeline_toml(const core::PipelineConfig& p) {
@@ -52,7 +42,7 @@ std::string export_pipeline_toml(const core::PipelineConfig& p) {
   }
   out << "]\n";
   out << "primary = \"" << core::method_name(p.primary) << "\"\n";
-  out << "axis = \"" << axis_name(p.axis) << "\"\n";
+  out << "axis = \"" << proto::axis_name(p.axis) << "\"\n";
   out << "calib_window_s = " << toml_double(p.calib_window_s) << '\n';
   if (p.ddi_window_s) out << "ddi_window_s = " << toml_double(*p.ddi_window_s) << '\n';
   out << "saturation_fraction = " << toml_double(p.saturation_fraction) << '\n';
