@@ -9,14 +9,15 @@
 namespace gaitd::core::sim {
 namespace {
 
-// The committed fit: `gaitctl reproduce --fit-profiles` (layout: 1 s calibration, 600 s recording;
-// targets: Table A1 CMS and MSI for t ≤ 2 s). docs/VALIDATION.md lists the fit's residuals.
+// The committed fit: `gaitctl reproduce --fit-profiles` (layout: 1 s calibration, 60 s recording —
+// one of the reproduction's 10; targets: Table A1 CMS and MSI for t ≤ 2 s). docs/VALIDATION.md lists
+// the fit's residuals.
 constexpr std::array<PaperFitParameters, 3> kFitted = {{
     // XS and WR: the fit drives σb to ≈ 0 — their Table A1 columns are white noise (k·σc) plus the
     // calibration's residual bias; LS shows a bias instability of ≈ 1 mm/s² with τ ≈ 3 s.
-    {"xs", 1.2176, 1.1214e-08, 0.032141},
-    {"ls", 1.7941, 9.3375e-04, 2.8874},
-    {"wr", 1.3204, 1.1938e-05, 0.01825},
+    {"xs", 1.1037, 8.9574e-09, 0.6734},
+    {"ls", 1.7555, 9.6263e-04, 2.69},
+    {"wr", 1.3066, 9.1731e-06, 0.024682},
 }};
 
 // Σᵢⱼ c_i c_j φ^|i−j| (the unit-variance AR(1) quadratic form).
@@ -34,22 +35,28 @@ std::size_t calib_samples(const StaticLayout& layout, double fs) {
   return std::max<std::size_t>(8, samples_of(layout.calib_window_s, fs));
 }
 
+// A fixed window of τ spans n = round(τ·fs) sample intervals: n + 1 samples, and the next window
+// starts at the sample after its last (core/segment/segmenter.cpp, push_fixed). With n samples
+// instead, the model was 13 % low against the reproduction at 0.1 s for XS (12 vs 13 samples).
+std::size_t window_samples(std::size_t intervals) { return intervals + 1; }
+
 // Precomputed per (method, window): the weights and their O(N) summaries.
 struct WindowTerms {
-  std::size_t n = 0;
+  std::size_t n = 0;  // samples in the window, which is also the stride between windows
   double sum = 0.0;  // Σc: sensitivity to a constant offset
   std::vector<double> c;
 };
 
-Expected<WindowTerms> window_terms(Method method, std::size_t n, double fs) {
+Expected<WindowTerms> window_terms(Method method, std::size_t intervals, double fs) {
   WindowTerms w;
-  w.n = n;
-  w.c.resize(n);
+  w.n = window_samples(intervals);
+  w.c.resize(w.n);
   EstimatorParams params;
   params.fs = fs;
-  // Fixed segmentation: DDI averages 10 % of the segment at each end (METHODS.md, DDI).
-  params.rest_window = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(0.1 * static_cast<double>(n))));
-  if (auto ok = method_weights(method, n, params, false, w.c); !ok) return ok.error();
+  // Fixed segmentation: DDI averages 10 % of the segment's duration at each end (METHODS.md, DDI).
+  params.rest_window =
+      std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(0.1 * static_cast<double>(intervals))));
+  if (auto ok = method_weights(method, w.n, params, false, w.c); !ok) return ok.error();
   for (double x : w.c) w.sum += x;
   return w;
 }
@@ -136,7 +143,7 @@ std::size_t static_window_count(const StaticLayout& layout, double window_s, dou
   const std::size_t total = samples_of(layout.duration_s, fs);
   const std::size_t first = calib_samples(layout, fs) - 1;
   if (n < 2 || total <= first) return 0;
-  return (total - first) / n;
+  return (total - first) / window_samples(n);
 }
 
 Expected<double> static_error_model(const SensorProfile& profile, Method method, double window_s,

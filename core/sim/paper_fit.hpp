@@ -51,15 +51,16 @@ Expected<SensorProfile> apply_paper_fit(const PaperFitParameters& parameters);
 // returns.
 Expected<SensorProfile> paper_fit_profile(std::string_view sensor);
 
-// Geometry of the static experiment as the reproduction runs it: one long rest recording, the
-// orientation calibration on its first `calib_window_s`, then consecutive fixed windows.
+// Geometry of one recording of the static experiment as the reproduction runs it: the orientation
+// calibration on its first `calib_window_s`, then consecutive fixed windows. The default is one of
+// the reproduction's default 10 recordings of 600 s of rest in all.
 struct StaticLayout {
   double calib_window_s = 1.0;
-  double duration_s = 600.0;  // device time of the recording after its first sample
+  double duration_s = 60.0;  // device time of the recording after its first sample
 };
 
-// Number of consecutive windows of `window_s` (N = round(window_s·fs) samples each) after the
-// calibration window, as the fixed segmenter cuts them.
+// Number of consecutive windows of `window_s` (n = round(window_s·fs) intervals, n + 1 samples
+// each) after the calibration window, as the fixed segmenter cuts them.
 std::size_t static_window_count(const StaticLayout& layout, double window_s, double fs);
 
 // Predicted RMS of the final displacement (m) of `method` over the windows of one static recording

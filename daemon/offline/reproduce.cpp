@@ -886,9 +886,10 @@ Expected<void> write_tables(const Reproduction& r, const PaperTables& paper, con
   return write_file(base / "tables.md", "# gaitd reproduction of the seed paper\n\n" + markdown_tables(r, paper));
 }
 
-Expected<void> fit_profiles(const PaperTables& paper, double static_duration_s, std::ostream& out) {
+Expected<void> fit_profiles(const PaperTables& paper, const ReproduceOptions& options, std::ostream& out) {
+  // The layout the static experiment runs: its rest split into independently calibrated recordings.
   core::sim::StaticLayout layout;
-  layout.duration_s = static_duration_s;
+  layout.duration_s = options.static_duration_s / static_cast<double>(std::max<std::size_t>(1, options.static_recordings));
   out << "# paper-fit: (k, sigma_b, tau_b) per sensor against Table A1 CMS and MSI, t <= 2 s\n"
       << "# layout: calibration " << layout.calib_window_s << " s, recording " << layout.duration_s << " s\n";
   for (std::string sensor : {"xs", "ls", "wr"}) {
@@ -915,7 +916,7 @@ int run_reproduce(const ReproduceArgs& args, std::ostream& out, std::ostream& er
     return 1;
   }
   if (args.fit) {
-    if (auto ok = fit_profiles(*paper, args.options.static_duration_s, out); !ok) {
+    if (auto ok = fit_profiles(*paper, args.options, out); !ok) {
       err << "reproduce: " << ok.error().message << '\n';
       return 1;
     }

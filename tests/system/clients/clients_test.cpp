@@ -23,7 +23,8 @@ class Clients : public ::testing::Test {
     std::ofstream(dir_ / "gaitd.toml") << "[server]\nmax_clients = 300\nclient_queue_bytes = 65536\n"
                                           "stuck_timeout_s = 3.0\nrequest_timeout_s = 1.0\n";
     gaitd_ = std::make_unique<Gaitd>(
-        dir_, std::vector<std::string>{"--simulate=paper", "--config", (dir_ / "gaitd.toml").string()});
+        dir_, std::vector<std::string>{"--simulate=paper", "--config", (dir_ / "gaitd.toml").string()},
+        memory_measuring_env());
     ASSERT_TRUE(gaitd_->ready()) << gaitd_->log();
   }
   void TearDown() override {

@@ -73,6 +73,21 @@ inline long open_fds(pid_t pid) {
   return ec ? -1 : n;
 }
 
+// The environment for a gaitd whose memory a test measures. Under AddressSanitizer, freed blocks
+// wait in a quarantine of up to 256 MB before reuse, so RSS grows with every allocation until it
+// fills (28 MB over 1000 client cycles) and a growth bound would measure ASan, not gaitd. A 1 MB
+// quarantine still catches a use-after-free of anything recently freed; LeakSanitizer still runs.
+inline std::vector<std::string> memory_measuring_env() {
+#if defined(__SANITIZE_ADDRESS__)
+  const char* inherited = std::getenv("ASAN_OPTIONS");
+  std::string options = inherited != nullptr ? inherited : "";
+  if (!options.empty()) options += ':';
+  return {"ASAN_OPTIONS=" + options + "quarantine_size_mb=1"};
+#else
+  return {};
+#endif
+}
+
 // A gaitd process of its own, in its own directory (socket, runtime dir, state dir, log).
 class Gaitd {
  public:

@@ -26,11 +26,20 @@ class Process {
   Process(const std::vector<std::string>& argv, const std::vector<std::string>& extra_env, const std::string& log,
           const std::string& err_log = "") {
     std::vector<std::string> env;
+    // An entry of `extra_env` replaces the inherited variable of that name (getenv takes the first).
+    auto overridden = [&](std::string_view v) {
+      for (const auto& e : extra_env) {
+        const auto eq = e.find('=');
+        if (eq != std::string::npos && v.substr(0, eq + 1) == std::string_view(e).substr(0, eq + 1)) return true;
+      }
+      return false;
+    };
     for (char** e = environ; *e != nullptr; ++e) {
       const std::string_view v(*e);
       // The test controls these; inherited values would change what gaitd does.
       if (v.rfind("NOTIFY_SOCKET=", 0) == 0 || v.rfind("LISTEN_", 0) == 0 || v.rfind("GAITD_SOCKET=", 0) == 0 ||
-          v.rfind("INVOCATION_ID=", 0) == 0 || v.rfind("JOURNAL_STREAM=", 0) == 0 || v.rfind("WATCHDOG_", 0) == 0)
+          v.rfind("INVOCATION_ID=", 0) == 0 || v.rfind("JOURNAL_STREAM=", 0) == 0 || v.rfind("WATCHDOG_", 0) == 0 ||
+          overridden(v))
         continue;
       env.emplace_back(v);
     }

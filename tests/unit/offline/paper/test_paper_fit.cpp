@@ -52,8 +52,7 @@ TEST(PaperFit, ProfilesExistForTheThreeSensorsOnly) {
 }
 
 TEST(PaperFit, CommittedConstantsReproduceTheFitAndHoldTwentyPercent) {
-  StaticLayout layout;
-  layout.duration_s = 600.0;
+  const StaticLayout layout;  // one of the reproduction's 10 recordings of 60 s, as the fit is run
   for (const char* s : {"xs", "ls", "wr"}) {
     const auto targets = table_a1(s);
     ASSERT_EQ(targets.size(), 6u) << s;
@@ -75,7 +74,8 @@ TEST(PaperFit, CommittedConstantsReproduceTheFitAndHoldTwentyPercent) {
 }
 
 // Monte Carlo of exactly what the model describes: the simulator's quantised rest output, the
-// calibration's 1 s mean removed from the vertical, consecutive windows after it.
+// calibration's 1 s mean removed from the vertical, consecutive windows after it cut as the fixed
+// segmenter cuts them (round(τ·fs) intervals, so one sample more; the next window starts after it).
 TEST(PaperFit, StaticModelAgreesWithMonteCarloOfTheSimulator) {
   auto scenario = Scenario::parse("static");
   ASSERT_TRUE(scenario);
@@ -86,13 +86,14 @@ TEST(PaperFit, StaticModelAgreesWithMonteCarloOfTheSimulator) {
     StaticLayout layout;
     layout.duration_s = 12.0;
     const double window = 1.6;
-    const std::size_t n = static_cast<std::size_t>(std::lround(window * fs));
+    const std::size_t intervals = static_cast<std::size_t>(std::lround(window * fs));
+    const std::size_t n = intervals + 1;
     const std::size_t n_cal = static_cast<std::size_t>(std::lround(fs));
     const std::size_t total = static_cast<std::size_t>(std::lround(layout.duration_s * fs));
     EstimatorWorkspace ws(n);
     EstimatorParams params;
     params.fs = fs;
-    params.rest_window = static_cast<std::size_t>(std::lround(0.1 * static_cast<double>(n)));
+    params.rest_window = static_cast<std::size_t>(std::lround(0.1 * static_cast<double>(intervals)));
     std::array<double, 2> sum2{};
     std::size_t count = 0;
     for (std::uint64_t seed = 1; seed <= 200; ++seed) {

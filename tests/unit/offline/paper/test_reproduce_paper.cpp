@@ -37,8 +37,10 @@ class ReproducePaper : public ::testing::Test {
     ReproduceOptions options;
     options.repetitions = 40;
     options.seed = 20181215;
-    options.static_duration_s = 240.0;
-    options.static_recordings = 8;  // 30 s each: 7 windows of 4 s, 8 draws of the calibration bias
+    // 30 s recordings: 7 windows of 4 s each. The calibration bias is drawn once per recording, so
+    // long-window CMS scatters with their number: 32 keep it within ≈ 6 % (one SE) of the model.
+    options.static_duration_s = 960.0;
+    options.static_recordings = 32;
     options.windows_s = {0.4, 1.6, 4.0};
     auto r = reproduce_paper(options);
     if (!r) {
@@ -105,6 +107,30 @@ TEST_F(ReproducePaper, StaticMsiAndOfiBelowAThirdOfCmsAtFourSeconds) {
     EXPECT_LT(c->methods[slot(Method::kMsi)].rms, cms / 3) << sensor;
     EXPECT_LT(c->methods[slot(Method::kOfi)].rms, cms / 3) << sensor;
   }
+}
+
+// The paper-fit profiles through the full stack (emulator bytes → driver → calibration → fixed
+// segmentation → estimators) against Table A1 within ±20 % (issue 6 §2), where this run's sampling
+// error is a few per cent: CMS and MSI at 0.4 s, MSI at 1.6 s. CMS at 1.6 s is left out: half its
+// variance there is the calibration's residual bias, drawn once per recording, so with 32
+// recordings its RMS scatters by ≈ 7 % around the model. The fit's model is held to ±20 % at every
+// t ≤ 2 s by test_paper_fit, and the default `reproduce` run (10 recordings of 60 s) in
+// docs/VALIDATION.md shows the full stack within 0.88–1.13× of the paper there.
+TEST_F(ReproducePaper, StaticCmsAndMsiMatchTableA1WithinTwentyPercent) {
+  if (profile_missing()) GTEST_SKIP() << "the emulators ignore EmulatorConfig::profile: " << result_->notes.front();
+  auto paper = load_paper_tables();
+  ASSERT_TRUE(paper) << paper.error().message;
+  const std::array<std::pair<double, Method>, 3> points = {
+      {{0.4, Method::kCms}, {0.4, Method::kMsi}, {1.6, Method::kMsi}}};
+  for (const char* sensor : {"xs", "ls", "wr"})
+    for (const auto& [window, m] : points) {
+      const auto* c = static_cell(*result_, sensor, window);
+      const auto* p = paper->find_static(sensor, window);
+      ASSERT_NE(c, nullptr);
+      ASSERT_NE(p, nullptr);
+      const double ratio = c->methods[slot(m)].rms / p->rms_m[slot(m)];
+      EXPECT_NEAR(ratio, 1.0, 0.2) << sensor << " t=" << window << ' ' << core::method_name(m);
+    }
 }
 
 TEST_F(ReproducePaper, LowNoiseSensorSaturatesOnlyInExperimentsSevenAndEight) {
