@@ -47,6 +47,12 @@ class AutoPort : public gaitd::testing::UmockdevTest {
     const std::string node = "/dev/" + tty;
     master_ = umockdev_testbed_get_dev_fd(testbed_, node.c_str());
     ASSERT_GE(master_, 0) << "umockdev gave no pty master for " << node;
+    // A cable stays plugged in when the host closes its tty, but a pty master reads EIO (and the
+    // emulator host ends the device) while no descriptor of its slave is open — before gaitd opens
+    // it, and after each failed probe or enumeration closes it. An idle slave descriptor, opened
+    // before the emulator starts, keeps the device up, as EmulatorHost::start_pty does.
+    keepalive_ = ::open(node.c_str(), O_RDWR | O_NOCTTY | O_CLOEXEC);
+    ASSERT_GE(keepalive_, 0) << "opening " << node << ": " << std::strerror(errno);
     drivers::EmulatorConfig config;
     config.model = "mti-100";
     config.scenario = "paper";
@@ -60,12 +66,6 @@ class AutoPort : public gaitd::testing::UmockdevTest {
     device_ = drivers::EmulatorHost::start_on(
         std::move(emulator), std::make_unique<drivers::PtyTransport>(fd, "umockdev master of " + node),
         core::SteadyClock::instance());
-    // A cable stays plugged in when the host closes its tty, but a pty master reads EIO (and the
-    // host above ends the device) once the last descriptor of its slave closes — which gaitd's
-    // failed probes and the enumeration do. An idle slave descriptor keeps the device up, as
-    // EmulatorHost::start_pty does for the ptys it creates.
-    keepalive_ = ::open(node.c_str(), O_RDWR | O_NOCTTY | O_CLOEXEC);
-    ASSERT_GE(keepalive_, 0) << "opening " << node << ": " << std::strerror(errno);
     tty_ = tty;
   }
   // Unplugs it: its usb-serial port (and tty) leave sysfs. umockdev 0.17 never closes the pty
