@@ -38,12 +38,14 @@ std::size_t calib_samples(const StaticLayout& layout, double fs) {
 // A fixed window of τ spans n = round(τ·fs) sample intervals: n + 1 samples, and the next window
 // starts at the sample after its last (core/segment/segmenter.cpp, push_fixed). With n samples
 // instead, the model was 13 % low against the reproduction at 0.1 s for XS (12 vs 13 samples).
-std::size_t window_samples(std::size_t intervals) { return intervals + 1; }
+std::size_t window_samples(std::size_t intervals) {
+  return intervals + 1;
+}
 
 // Precomputed per (method, window): the weights and their O(N) summaries.
 struct WindowTerms {
   std::size_t n = 0;  // samples in the window, which is also the stride between windows
-  double sum = 0.0;  // Σc: sensitivity to a constant offset
+  double sum = 0.0;   // Σc: sensitivity to a constant offset
   std::vector<double> c;
 };
 
@@ -205,8 +207,7 @@ Expected<FitReport> fit_paper_profile(std::string_view sensor, const std::vector
     ++report.evaluations;
     // k < 1 would claim a sensor better than its datasheet; τb is kept within what the recording
     // can show (0.01 s … 1000 s).
-    if (x[0] < 0.0 || x[0] > std::log(5.0) || x[2] < std::log(0.01) || x[2] > std::log(1000.0) ||
-        x[1] > std::log(0.5))
+    if (x[0] < 0.0 || x[0] > std::log(5.0) || x[2] < std::log(0.01) || x[2] > std::log(1000.0) || x[1] > std::log(0.5))
       return std::numeric_limits<double>::infinity();
     const SensorProfile p = profile_of(x);
     double e = 0.0;

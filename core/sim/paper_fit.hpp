@@ -78,7 +78,7 @@ struct StaticTarget {
 
 struct FitReport {
   PaperFitParameters parameters;
-  double cost = 0.0;       // Σ log²(model / paper) over the targets
+  double cost = 0.0;         // Σ log²(model / paper) over the targets
   double worst_ratio = 1.0;  // model / paper farthest from 1
   std::vector<StaticTarget> targets;
   std::vector<std::array<double, 2>> model;  // per target: CMS, MSI (m)

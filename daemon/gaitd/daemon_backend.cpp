@@ -231,8 +231,8 @@ proto::DeviceState DaemonBackend::device_state(const DeviceStatus& s) const {
   d.driver = s.driver;
   d.port = s.port;
   // port = "auto": which port it picked is what the user needs to know, while it holds one.
-  const bool holding = s.state == DeviceState::kConnected || s.state == DeviceState::kConfiguring ||
-                       s.state == DeviceState::kStreaming;
+  const bool holding =
+      s.state == DeviceState::kConnected || s.state == DeviceState::kConfiguring || s.state == DeviceState::kStreaming;
   if (s.port == "auto" && holding && !s.path.empty()) d.port = s.path;
   d.status = proto_status(s.state);
   d.product = s.info.product;

@@ -889,7 +889,8 @@ Expected<void> write_tables(const Reproduction& r, const PaperTables& paper, con
 Expected<void> fit_profiles(const PaperTables& paper, const ReproduceOptions& options, std::ostream& out) {
   // The layout the static experiment runs: its rest split into independently calibrated recordings.
   core::sim::StaticLayout layout;
-  layout.duration_s = options.static_duration_s / static_cast<double>(std::max<std::size_t>(1, options.static_recordings));
+  layout.duration_s =
+      options.static_duration_s / static_cast<double>(std::max<std::size_t>(1, options.static_recordings));
   out << "# paper-fit: (k, sigma_b, tau_b) per sensor against Table A1 CMS and MSI, t <= 2 s\n"
       << "# layout: calibration " << layout.calib_window_s << " s, recording " << layout.duration_s << " s\n";
   for (std::string sensor : {"xs", "ls", "wr"}) {

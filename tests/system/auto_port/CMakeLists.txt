@@ -1,8 +1,9 @@
 # port = "auto" end to end: the real gaitd under umockdev (an Xsens USB-serial cable in sysfs,
 # backed by a pty the test drives with the Xsens emulator). Re-executes itself under the umockdev
 # preload and the modem-line shim (tests/device/transport/umockdev_main.cpp); skips with 77 where
-# umockdev is missing. Not labelled concurrency: TSan and the umockdev preload do not share a
-# process (the preload's interposed calls run before TSan's runtime is up); ASan runs it.
+# umockdev is missing. Labelled like the transport umockdev tests (system, device), not
+# concurrency: the TSan step has never been run with umockdev's preload (STYLE.md verified the
+# preload with ASan only); the ASan step runs it.
 pkg_check_modules(umockdev QUIET IMPORTED_TARGET umockdev-1.0)
 if(NOT umockdev_FOUND OR NOT TARGET gaitd_modem_line_shim)
   add_test(NAME test_system_auto_port COMMAND sh -c "echo 'SKIP: libumockdev-dev (umockdev-1.0.pc) not found at configure time'; exit 77")

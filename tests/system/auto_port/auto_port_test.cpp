@@ -36,9 +36,10 @@ class AutoPort : public gaitd::testing::UmockdevTest {
       std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
       const auto end = text.find("\nP: /devices/pci0000:00/0000:00:14.0/usb1/1-2/1-2:1.0\n");
       ASSERT_NE(end, std::string::npos);
-      text.resize(end + 1);  // the tty and its usb-serial port
+      text.resize(end + 1);                     // the tty and its usb-serial port
       const std::string minor = tty.substr(6);  // ttyUSBn is char 188:n
-      for (auto [from, to] : {std::pair<std::string, std::string>{"ttyUSB0", tty}, {"MINOR=0", "MINOR=" + minor},
+      for (auto [from, to] : {std::pair<std::string, std::string>{"ttyUSB0", tty},
+                              {"MINOR=0", "MINOR=" + minor},
                               {"dev=188:0", "dev=188:" + minor}})
         for (auto at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()))
           text.replace(at, from.size(), to);
@@ -47,10 +48,11 @@ class AutoPort : public gaitd::testing::UmockdevTest {
     const std::string node = "/dev/" + tty;
     master_ = umockdev_testbed_get_dev_fd(testbed_, node.c_str());
     ASSERT_GE(master_, 0) << "umockdev gave no pty master for " << node;
-    // A cable stays plugged in when the host closes its tty, but a pty master reads EIO (and the
-    // emulator host ends the device) while no descriptor of its slave is open — before gaitd opens
-    // it, and after each failed probe or enumeration closes it. An idle slave descriptor, opened
-    // before the emulator starts, keeps the device up, as EmulatorHost::start_pty does.
+    // A cable stays plugged in when the host closes its tty, but a pty master reads EIO (hang-up)
+    // once its slave has been closed, until it is opened again — and the emulator host takes that
+    // for the device leaving. An idle slave descriptor, opened before the emulator starts, keeps
+    // the device up across gaitd's probes, as EmulatorHost::start_pty does (opened after it, the
+    // replugged device was lost in one fresh-clone run).
     keepalive_ = ::open(node.c_str(), O_RDWR | O_NOCTTY | O_CLOEXEC);
     ASSERT_GE(keepalive_, 0) << "opening " << node << ": " << std::strerror(errno);
     drivers::EmulatorConfig config;
@@ -63,9 +65,9 @@ class AutoPort : public gaitd::testing::UmockdevTest {
     // The host owns a duplicate: umockdev keeps its own descriptor until unplug() closes it.
     const int fd = ::fcntl(master_, F_DUPFD_CLOEXEC, 0);
     ASSERT_GE(fd, 0);
-    device_ = drivers::EmulatorHost::start_on(
-        std::move(emulator), std::make_unique<drivers::PtyTransport>(fd, "umockdev master of " + node),
-        core::SteadyClock::instance());
+    device_ = drivers::EmulatorHost::start_on(std::move(emulator),
+                                              std::make_unique<drivers::PtyTransport>(fd, "umockdev master of " + node),
+                                              core::SteadyClock::instance());
     tty_ = tty;
   }
   // Unplugs it: its usb-serial port (and tty) leave sysfs. umockdev 0.17 never closes the pty
@@ -91,8 +93,8 @@ class AutoPort : public gaitd::testing::UmockdevTest {
                                      std::chrono::seconds timeout = std::chrono::seconds(30)) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < deadline) {
-      auto j = c.read_class("DEVICE", std::chrono::duration_cast<std::chrono::milliseconds>(
-                                          deadline - std::chrono::steady_clock::now()));
+      auto j = c.read_class(
+          "DEVICE", std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()));
       if (!j) return std::nullopt;
       seen_.push_back(j->dump());
       if ((*j)["device"] != "mti-auto" || (*j)["state"] != state) continue;

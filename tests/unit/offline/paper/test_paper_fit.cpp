@@ -1,10 +1,9 @@
 // The paper-fit profiles and the analytic static error model they are fitted with
 // (core/sim/paper_fit.hpp): the model against a Monte Carlo of the simulator itself, and the
 // committed constants against a re-run of the fit on Table A1.
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <fstream>
+#include <gtest/gtest.h>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -42,7 +41,7 @@ TEST(PaperFit, ProfilesExistForTheThreeSensorsOnly) {
     auto datasheet = sensor_profile(std::string(s) + ":noise");
     ASSERT_TRUE(datasheet);
     EXPECT_GE(p->info.noise_density, datasheet->info.noise_density) << s;  // k ≥ 1
-    EXPECT_EQ(p->info.bandwidth_hz, datasheet->info.bandwidth_hz) << s;   // Table 3 kept
+    EXPECT_EQ(p->info.bandwidth_hz, datasheet->info.bandwidth_hz) << s;    // Table 3 kept
     EXPECT_EQ(p->info.rate_hz, datasheet->info.rate_hz) << s;
     EXPECT_EQ(p->bias_walk, 0.0) << s;
   }
