@@ -474,7 +474,9 @@ TEST_F(ServerTest, HalfOpenConnectionsTimeOut) {
   EXPECT_EQ((*err)["class"], "ERROR");
   EXPECT_THAT((*err)["message"].get<std::string>(), HasSubstr("not finished"));
   EXPECT_TRUE(c.closed_by_peer());
-  EXPECT_EQ(server_->server().totals().closed_timeout, 1u);
+  // The count is taken when the server's side of the close completes, which may be after the peer saw it.
+  EXPECT_TRUE(eventually([&] { return server_->server().totals().closed_timeout == 1; }))
+      << server_->server().totals().closed_timeout;
   ASSERT_TRUE(other.request(R"({"cmd":"ping"})", "PONG"));
 
   // A client that closes its sending side still gets its reply, then EOF.
