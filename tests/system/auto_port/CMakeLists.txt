@@ -10,10 +10,9 @@ if(NOT umockdev_FOUND OR NOT TARGET gaitd_modem_line_shim)
   set_tests_properties(test_system_auto_port PROPERTIES LABELS "system;device" SKIP_RETURN_CODE 77)
   return()
 endif()
-gaitd_test(test_system_auto_port SOURCES auto_port_test.cpp ${PROJECT_SOURCE_DIR}/tests/device/transport/umockdev_main.cpp
-           LIBS gaitd_daemon gaitd_drivers PkgConfig::umockdev LABELS system device TIMEOUT 180)
-target_compile_definitions(test_system_auto_port PRIVATE GAITD_BINARY="$<TARGET_FILE:gaitd>"
-                           GAITCTL_BINARY="$<TARGET_FILE:gaitctl>" GAITD_SOURCE_DIR_FALLBACK="${PROJECT_SOURCE_DIR}"
-                           GAITD_MODEM_LINE_SHIM="$<TARGET_FILE:gaitd_modem_line_shim>"
+gaitd_system_test(test_system_auto_port SOURCES auto_port_test.cpp
+                  ${PROJECT_SOURCE_DIR}/tests/device/transport/umockdev_main.cpp
+                  LIBS gaitd_drivers PkgConfig::umockdev LABELS system device TIMEOUT 180)
+target_compile_definitions(test_system_auto_port PRIVATE GAITD_MODEM_LINE_SHIM="$<TARGET_FILE:gaitd_modem_line_shim>"
                            GAITD_SOURCE_DIR_FOR_TESTS="${PROJECT_SOURCE_DIR}")
-add_dependencies(test_system_auto_port gaitd gaitctl gaitd_modem_line_shim)
+add_dependencies(test_system_auto_port gaitd_modem_line_shim)
