@@ -223,6 +223,16 @@ Lanes run_ddi(const Segment& s, std::size_t rest, const RestContext& context, do
   return d;
 }
 
+// The arctangent blend weights for (n, β) in the workspace, computed only when the key changes.
+void ensure_blend(EstimatorWorkspace& ws, std::size_t n, double beta) {
+  if (ws.blend_n_ == n && ws.blend_beta_ == beta) return;
+  const detail::BlendCurve curve(n, beta);
+  double* w = detail::view(ws).blend;
+  for (std::size_t k = 0; k < n; ++k) w[k] = curve(k);
+  ws.blend_n_ = n;
+  ws.blend_beta_ = beta;
+}
+
 // OFI steps 1, 3 and 4 (step 2, the cut-off, comes in through params.ofi_fc).
 template <bool kProfile>
 Lanes run_ofi(const Segment& s, const EstimatorParams& p, EstimatorWorkspace& ws, std::array<bool, 3>& blended) {
@@ -253,12 +263,7 @@ Lanes run_ofi(const Segment& s, const EstimatorParams& p, EstimatorWorkspace& ws
   }
 
   if (any) {
-    if (ws.blend_n_ != n || ws.blend_beta_ != p.ofi_beta) {
-      const detail::BlendCurve curve(n, p.ofi_beta);
-      for (std::size_t k = 0; k < n; ++k) buf.blend[k] = curve(k);
-      ws.blend_n_ = n;
-      ws.blend_beta_ = p.ofi_beta;
-    }
+    ensure_blend(ws, n, p.ofi_beta);
     const double* w = buf.blend;
     // Reverse integration vr[k] = −∫_{t[k]}^{T} af: Simpson on the reversed signal, so vr[N−1] = 0.
     // Node j of the reversed signal is node N−1−j; the blend is applied as each vr[k] appears.
@@ -314,6 +319,13 @@ bool all_finite(std::span<const Vec3> acc) {
 
 std::size_t weight_count(std::size_t n, const EstimatorParams& params) {
   return params.rest_context.before + n + params.rest_context.after;
+}
+
+void prepare_estimate(Method method, std::size_t n, const EstimatorParams& params, EstimatorWorkspace& workspace) {
+  // Only what estimate() would set up itself, and only for arguments it would accept.
+  if (method != Method::kOfi || n > workspace.capacity() || !detail::validate(method, n, params)) return;
+  if (!detail::ensure_filter(workspace.ofi_filter_, params.ofi_fc, params.fs)) return;
+  ensure_blend(workspace, n, params.ofi_beta);
 }
 
 Expected<EstimateResult> estimate(Method method, std::span<const Vec3> acc, const EstimatorParams& params,

@@ -55,6 +55,12 @@ class EstimatorWorkspace {
 // rest_context.before + N + rest_context.after.
 std::size_t weight_count(std::size_t n, const EstimatorParams& params);
 
+// The per-length set-up estimate() does for a segment of n samples (OFI: the filter for (fc, fs)
+// and the blend weights for (n, β)), done ahead, for a caller that knows a segment's length before
+// its last sample (Segmenter::ending()): the estimate then costs what a repeated length costs. Does
+// nothing for arguments estimate() would refuse; never changes a result.
+void prepare_estimate(Method method, std::size_t n, const EstimatorParams& params, EstimatorWorkspace& workspace);
+
 // Errors: kInvalidArgument for N < 2, fs ≤ 0, rest_window < 1 or > N, N > workspace capacity,
 // or OFI fc outside (0, fs/2), an OFI allowance < 0 or NaN. Non-finite inputs (or rest-context
 // means) give a result with finite = false.

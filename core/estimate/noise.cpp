@@ -45,79 +45,109 @@ void spread_levels(std::span<double> c, std::size_t g0, std::size_t n, std::size
   for (std::size_t i = g0 + n - rest; i < c.size(); ++i) c[i] += end;
 }
 
-// c: weights of every sample the estimate depends on (weight_count(): context before, the n
-// segment samples, context after); g: scratch of size n.
-void weights_into(Method method, std::size_t n, const EstimatorParams& p, bool blended, const RestPaddedFilter* filter,
-                  std::span<double> c, std::span<double> g) {
+// The weights split in two (DESIGN: the cache keys the first on the segment alone):
+// - the core, the weights of the N segment samples before the two rest-window means are spread
+//   over their windows, which does not depend on the rest context (P, Q);
+// - the weights of the two means, which do (the windows' sizes, and for DDI the drift ramp between
+//   their centres): spread by compose(), O(N + P + Q).
+struct Levels {
+  double start = 0.0;  // ∂D/∂a_s, ∂D/∂a_e (OFI: of the padding levels)
+  double end = 0.0;
+};
+
+// core (size n) and the OFI levels; g and blend: scratch of size n each.
+Levels core_into(Method method, std::size_t n, const EstimatorParams& p, bool blended, const RestPaddedFilter* filter,
+                 std::span<double> core, std::span<double> g, std::span<double> blend) {
   const double h = 1.0 / p.fs;
-  const std::size_t g0 = p.rest_context.before;
-  std::fill(c.begin(), c.end(), 0.0);  // context samples: only DDI and OFI read them
-  const std::span<double> cs = c.subspan(g0, n);
   auto last = [n](std::size_t k) { return k == n - 1 ? 1.0 : 0.0; };  // D = d[N−1]
   auto from_g = [&](std::size_t k) { return g[k]; };
   switch (method) {
     case Method::kCms:  // d = I(I(a))
       trap_t(n, h, last, g);
-      trap_t(n, h, from_g, cs);
-      return;
+      trap_t(n, h, from_g, core);
+      return {};
     case Method::kLri:  // d = I(diag(1 − t/T)·I(a))
       trap_t(n, h, last, g);
       for (std::size_t k = 0; k < n; ++k) g[k] *= static_cast<double>(n - 1 - k) / static_cast<double>(n - 1);
-      trap_t(n, h, from_g, cs);
-      return;
+      trap_t(n, h, from_g, core);
+      return {};
     case Method::kLra: {  // v' = v − v[N−1]·t/T: the adjoint moves Σ (t/T)·g' onto v[N−1]
       trap_t(n, h, last, g);
       double moved = 0.0;
       for (std::size_t k = 0; k < n; ++k) moved += ramp(k, n) * g[k];
       g[n - 1] -= moved;
-      trap_t(n, h, from_g, cs);
-      return;
+      trap_t(n, h, from_g, core);
+      return {};
     }
     case Method::kMsi: {      // v = I(a) − ā·I(1), I(1)[k] = t[k], ā = I(a)[N−1]/T, d = I(v)
       trap_t(n, h, last, g);  // ∂D/∂v; also Iᵀ·e_{N−1}, the weights of I(a)[N−1]
       double through_mean = 0.0;
       for (std::size_t k = 0; k < n; ++k) through_mean += g[k] * ramp(k, n);  // g·t / T
-      trap_t(n, h, from_g, cs);
-      for (std::size_t k = 0; k < n; ++k) cs[k] -= through_mean * g[k];
-      return;
+      trap_t(n, h, from_g, core);
+      for (std::size_t k = 0; k < n; ++k) core[k] -= through_mean * g[k];
+      return {};
     }
     case Method::kDdi: {
       const std::size_t rest = p.rest_window;
       const double inv_rest = 1.0 / static_cast<double>(rest);
-      const detail::RestWindows windows = detail::rest_windows(n, rest, p.rest_context);
       trap_t(n, h, last, g);  // ∂D/∂v'
       double to_ve = 0.0;     // v' = v − v_e·t/T, v_e = mean of v over the segment's last window
       for (std::size_t k = 0; k < n; ++k) to_ve += ramp(k, n) * g[k];
       for (std::size_t k = n - rest; k < n; ++k) g[k] -= to_ve * inv_rest;
-      trap_t(n, h, from_g, cs);         // ∂D/∂(a − drift)
-      double to_as = 0.0, to_ae = 0.0;  // drift = a_s·(1 − r) + a_e·r
-      for (std::size_t k = 0; k < n; ++k) {
-        const double r = windows.ramp(k);
-        to_as += (1.0 - r) * cs[k];
-        to_ae += r * cs[k];
-      }
-      spread_levels(c, g0, n, rest, windows, -to_as, -to_ae);
-      return;
+      trap_t(n, h, from_g, core);  // ∂D/∂(a − drift); compose() adds the drift's levels
+      return {};
     }
     case Method::kOfi: {
       simp_t(n, h, last, g);  // ∂D/∂v, d = S(v)
       if (blended) {
-        // v = (1 − w)·vd + w·vr, vd = S(af), vr = −Rev·S·Rev·af.
-        const detail::BlendCurve w(n, p.ofi_beta);
+        // v = (1 − w)·vd + w·vr, vd = S(af), vr = −Rev·S·Rev·af. Tabled once: both passes read
+        // every weight, and an arctangent costs more than the pass.
+        const detail::BlendCurve curve(n, p.ofi_beta);
+        for (std::size_t k = 0; k < n; ++k) blend[k] = curve(k);
         simp_t(
-            n, h, [&](std::size_t k) { return (1.0 - w(k)) * g[k]; }, cs);
+            n, h, [&](std::size_t k) { return (1.0 - blend[k]) * g[k]; }, core);
         scan::simpson_adjoint(
-            n, h, [&](std::size_t j) { return w(n - 1 - j) * g[n - 1 - j]; },
-            [&](std::size_t m, double x) { cs[n - 1 - m] -= x; });
+            n, h, [&](std::size_t j) { return blend[n - 1 - j] * g[n - 1 - j]; },
+            [&](std::size_t m, double x) { core[n - 1 - m] -= x; });
       } else {
-        simp_t(n, h, from_g, cs);
+        simp_t(n, h, from_g, core);
       }
-      const PaddingLevelWeights levels = rest_padded_filtfilt_adjoint_levels(*filter, cs);
-      spread_levels(c, g0, n, p.rest_window, detail::rest_windows(n, p.rest_window, p.rest_context), levels.start,
-                    levels.end);
-      return;
+      const PaddingLevelWeights levels = rest_padded_filtfilt_adjoint_levels(*filter, core);
+      return {levels.start, levels.end};
     }
   }
+  return {};
+}
+
+// The weights of vd(T) = S(af)[N−1]: Sᵀe pulled back through the filter (core as in core_into).
+Levels end_velocity_core_into(std::size_t n, const EstimatorParams& p, const RestPaddedFilter& filter,
+                              std::span<double> core) {
+  simp_t(
+      n, 1.0 / p.fs, [n](std::size_t k) { return k == n - 1 ? 1.0 : 0.0; }, core);
+  const PaddingLevelWeights levels = rest_padded_filtfilt_adjoint_levels(filter, core);
+  return {levels.start, levels.end};
+}
+
+// c (weight_count(): context before, the n segment samples, context after) from the core: DDI
+// and OFI average the rest windows, which reach into the context.
+void compose(Method method, std::size_t n, const EstimatorParams& p, std::span<const double> core, Levels levels,
+             std::span<double> c) {
+  const std::size_t g0 = p.rest_context.before;
+  std::fill(c.begin(), c.begin() + static_cast<std::ptrdiff_t>(g0), 0.0);
+  std::copy(core.begin(), core.end(), c.begin() + static_cast<std::ptrdiff_t>(g0));
+  std::fill(c.begin() + static_cast<std::ptrdiff_t>(g0 + n), c.end(), 0.0);
+  if (method != Method::kDdi && method != Method::kOfi) return;
+  const detail::RestWindows windows = detail::rest_windows(n, p.rest_window, p.rest_context);
+  if (method == Method::kDdi) {
+    double to_as = 0.0, to_ae = 0.0;  // drift = a_s·(1 − r) + a_e·r
+    for (std::size_t k = 0; k < n; ++k) {
+      const double r = windows.ramp(k);
+      to_as += (1.0 - r) * core[k];
+      to_ae += r * core[k];
+    }
+    levels = {-to_as, -to_ae};
+  }
+  spread_levels(c, g0, n, p.rest_window, windows, levels.start, levels.end);
 }
 
 // Weights are allocated per N (estimate() is bounded by its workspace instead): refuse lengths no
@@ -133,39 +163,39 @@ Expected<void> check_length(std::size_t n, const EstimatorParams& params) {
   return make_error(Errc::kOutOfRange, text);
 }
 
-// The weights of vd(T) = S(af)[N−1]: Sᵀe pulled back through the filter (c as in weights_into).
-void end_velocity_into(std::size_t n, const EstimatorParams& p, const RestPaddedFilter& filter, std::span<double> c) {
-  const std::size_t g0 = p.rest_context.before;
-  std::fill(c.begin(), c.end(), 0.0);
-  const std::span<double> cs = c.subspan(g0, n);
-  simp_t(
-      n, 1.0 / p.fs, [n](std::size_t k) { return k == n - 1 ? 1.0 : 0.0; }, cs);
-  const PaddingLevelWeights levels = rest_padded_filtfilt_adjoint_levels(filter, cs);
-  spread_levels(c, g0, n, p.rest_window, detail::rest_windows(n, p.rest_window, p.rest_context), levels.start,
-                levels.end);
-}
-
 // What a weight vector is of: a method's displacement, or OFI's direct-branch end velocity.
 enum class Quantity : std::uint8_t { kDisplacement, kOfiEndVelocity };
 
-Expected<void> checked_weights(Quantity quantity, Method method, std::size_t n, const EstimatorParams& params,
-                               bool blended, std::span<double> c, std::span<double> scratch) {
-  if (auto ok = detail::validate(method, n, params); !ok) return ok;
-  if (c.size() != weight_count(n, params)) {
-    char text[160];
-    std::snprintf(text, sizeof text,
-                  "method_weights: output has %zu entries for N = %zu with %zu + %zu context samples", c.size(), n,
-                  params.rest_context.before, params.rest_context.after);
-    return make_error(Errc::kInvalidArgument, text);
-  }
+// The core of `quantity` (size n) after the argument checks; scratch: 2n.
+Expected<Levels> checked_core(Quantity quantity, Method method, std::size_t n, const EstimatorParams& params,
+                              bool blended, std::span<double> core, std::span<double> scratch) {
+  if (auto ok = detail::validate(method, n, params); !ok) return ok.error();
+  if (auto ok = check_length(n, params); !ok) return ok.error();
   RestPaddedFilter filter;
   if (method == Method::kOfi) {
-    if (auto ok = detail::ensure_filter(filter, params.ofi_fc, params.fs); !ok) return ok;
+    if (auto ok = detail::ensure_filter(filter, params.ofi_fc, params.fs); !ok) return ok.error();
   }
-  if (quantity == Quantity::kOfiEndVelocity)
-    end_velocity_into(n, params, filter, c);
-  else
-    weights_into(method, n, params, blended, &filter, c, scratch.first(n));
+  if (quantity == Quantity::kOfiEndVelocity) return end_velocity_core_into(n, params, filter, core);
+  return core_into(method, n, params, blended, &filter, core, scratch.first(n), scratch.subspan(n, n));
+}
+
+Expected<void> checked_output(std::span<const double> c, std::size_t n, const EstimatorParams& params) {
+  if (c.size() == weight_count(n, params)) return {};
+  char text[160];
+  std::snprintf(text, sizeof text, "method_weights: output has %zu entries for N = %zu with %zu + %zu context samples",
+                c.size(), n, params.rest_context.before, params.rest_context.after);
+  return make_error(Errc::kInvalidArgument, text);
+}
+
+Expected<void> full_weights(Quantity quantity, Method method, std::size_t n, const EstimatorParams& params,
+                            bool blended, std::span<double> c) {
+  if (auto ok = detail::validate(method, n, params); !ok) return ok;
+  if (auto ok = check_length(n, params); !ok) return ok;
+  if (auto ok = checked_output(c, n, params); !ok) return ok;
+  std::vector<double> core(n), scratch(2 * n);
+  auto levels = checked_core(quantity, method, n, params, blended, core, scratch);
+  if (!levels) return levels.error();
+  compose(method, n, params, core, *levels, c);
   return {};
 }
 
@@ -173,16 +203,11 @@ Expected<void> checked_weights(Quantity quantity, Method method, std::size_t n, 
 
 Expected<void> method_weights(Method method, std::size_t n, const EstimatorParams& params, bool ofi_blended,
                               std::span<double> c) {
-  if (auto ok = detail::validate(method, n, params); !ok) return ok;
-  if (auto ok = check_length(n, params); !ok) return ok;
-  std::vector<double> scratch(n);
-  return checked_weights(Quantity::kDisplacement, method, n, params, ofi_blended, c, scratch);
+  return full_weights(Quantity::kDisplacement, method, n, params, ofi_blended, c);
 }
 
 Expected<void> ofi_end_velocity_weights(std::size_t n, const EstimatorParams& params, std::span<double> c) {
-  if (auto ok = detail::validate(Method::kOfi, n, params); !ok) return ok;
-  if (auto ok = check_length(n, params); !ok) return ok;
-  return checked_weights(Quantity::kOfiEndVelocity, Method::kOfi, n, params, false, c, {});
+  return full_weights(Quantity::kOfiEndVelocity, Method::kOfi, n, params, false, c);
 }
 
 Vec3 ofi_closure_allowance(std::span<const double> c, const Mat3& rotation, const Vec3& sigma, const Vec3& phi) {
@@ -228,26 +253,26 @@ double predicted_noise_rotated(std::span<const double> c, const Vec3& weights, c
   return std::sqrt(total);
 }
 
-// One cached weight vector. Parameters a method does not depend on are stored as 0, so that, for
-// example, every CMS lookup with the same N and fs hits whatever OFI cut-off the stream uses.
+// One cached core (compose() above). Parameters it does not depend on are stored as 0, so that,
+// for example, every CMS lookup with the same N and fs hits whatever OFI cut-off or rest context
+// the stream has: the context sets only how the core is laid out and the rest means spread.
 struct NoiseWeightCache::Entry {
   Quantity quantity = Quantity::kDisplacement;
   Method method = Method::kCms;
   std::size_t n = 0;  // 0: unused slot
   double fs = 0.0;
-  std::size_t rest_window = 0;
-  std::size_t before = 0;  // rest context counts: they set the vector's length for every method
-  std::size_t after = 0;
+  std::size_t rest_window = 0;  // DDI: its end window sets v_e
   double ofi_fc = 0.0;
   double ofi_beta = 0.0;
   bool ofi_blended = false;
   std::uint64_t used = 0;
-  std::vector<double> c;
+  Levels levels;
+  std::vector<double> core;
 
   bool matches(const Entry& key) const {
     return n == key.n && quantity == key.quantity && method == key.method && fs == key.fs &&
-           rest_window == key.rest_window && before == key.before && after == key.after && ofi_fc == key.ofi_fc &&
-           ofi_beta == key.ofi_beta && ofi_blended == key.ofi_blended;
+           rest_window == key.rest_window && ofi_fc == key.ofi_fc && ofi_beta == key.ofi_beta &&
+           ofi_blended == key.ofi_blended;
   }
 };
 
@@ -256,15 +281,17 @@ NoiseWeightCache::~NoiseWeightCache() = default;
 NoiseWeightCache::NoiseWeightCache(NoiseWeightCache&&) noexcept = default;
 NoiseWeightCache& NoiseWeightCache::operator=(NoiseWeightCache&&) noexcept = default;
 
+void NoiseWeightCache::reserve(std::size_t count) {
+  if (out_.size() < count) out_.resize(count);
+}
+
 Expected<std::span<const double>> NoiseWeightCache::weights(Method method, std::size_t n, const EstimatorParams& params,
                                                             bool ofi_blended) {
   Entry key;
   key.method = method;
   key.n = n;
   key.fs = params.fs;
-  key.before = params.rest_context.before;
-  key.after = params.rest_context.after;
-  if (method == Method::kDdi || method == Method::kOfi) key.rest_window = params.rest_window;
+  if (method == Method::kDdi) key.rest_window = params.rest_window;
   if (method == Method::kOfi) {
     key.ofi_fc = params.ofi_fc;
     key.ofi_blended = ofi_blended;
@@ -279,9 +306,6 @@ Expected<std::span<const double>> NoiseWeightCache::ofi_end_velocity(std::size_t
   key.method = Method::kOfi;
   key.n = n;
   key.fs = params.fs;
-  key.before = params.rest_context.before;
-  key.after = params.rest_context.after;
-  key.rest_window = params.rest_window;
   key.ofi_fc = params.ofi_fc;
   return lookup(key, params);
 }
@@ -289,35 +313,42 @@ Expected<std::span<const double>> NoiseWeightCache::ofi_end_velocity(std::size_t
 Expected<std::span<const double>> NoiseWeightCache::lookup(const Entry& key, const EstimatorParams& params) {
   const std::size_t n = key.n;
   ++tick_;
-  for (Entry& e : entries_) {
-    if (e.matches(key)) {
-      e.used = tick_;
-      return std::span<const double>(e.c);
-    }
-  }
   if (auto ok = detail::validate(key.method, n, params); !ok) return ok.error();
   if (auto ok = check_length(n, params); !ok) return ok.error();
+  Entry* found = nullptr;
+  for (Entry& e : entries_) {
+    if (e.matches(key)) {
+      found = &e;
+      break;
+    }
+  }
+  if (found == nullptr) {
+    ++misses_;
+    if (entries_.size() < max_entries_) {
+      found = &entries_.emplace_back();
+    } else {
+      found = &*std::min_element(entries_.begin(), entries_.end(),
+                                 [](const Entry& x, const Entry& y) { return x.used < y.used; });
+    }
+    std::vector<double> core = std::move(found->core);  // reuse the evicted entry's storage
+    core.resize(n);
+    if (scratch_.size() < 2 * n) scratch_.resize(2 * n);
+    *found = key;
+    auto levels = checked_core(key.quantity, key.method, n, params, key.ofi_blended, core, scratch_);
+    found->core = std::move(core);
+    if (!levels) {
+      found->n = 0;  // never match a failed computation
+      return levels.error();
+    }
+    found->levels = *levels;
+  }
+  found->used = tick_;
+  // The layout for this rest context: grown once to the longest vector, then reused.
   const std::size_t count = weight_count(n, params);
-
-  Entry* slot = nullptr;
-  if (entries_.size() < max_entries_) {
-    slot = &entries_.emplace_back();
-  } else {
-    slot = &*std::min_element(entries_.begin(), entries_.end(),
-                              [](const Entry& x, const Entry& y) { return x.used < y.used; });
-  }
-  std::vector<double> c = std::move(slot->c);  // reuse the evicted entry's storage
-  c.resize(count);
-  if (scratch_.size() < n) scratch_.resize(n);
-  *slot = key;
-  slot->used = tick_;
-  auto ok = checked_weights(key.quantity, key.method, n, params, key.ofi_blended, c, scratch_);
-  slot->c = std::move(c);
-  if (!ok) {
-    slot->n = 0;  // never match a failed computation
-    return ok.error();
-  }
-  return std::span<const double>(slot->c);
+  if (out_.size() < count) out_.resize(count);
+  const std::span<double> c(out_.data(), count);
+  compose(key.method, n, params, found->core, found->levels, c);
+  return std::span<const double>(c);
 }
 
 }  // namespace gaitd::core

@@ -41,9 +41,11 @@ double predicted_noise(std::span<const double> c, double sigma, double phi);
 // (w = row of the sensor→global rotation): sqrt(Σ_l w_l²·σ_l²·cᵀR(φ_l)c).
 double predicted_noise_rotated(std::span<const double> c, const Vec3& weights, const Vec3& sigma, const Vec3& phi);
 
-// Caches weights per (method, N, parameters, branch). Bounded: least recently used entries are
-// evicted beyond `max_entries`. Lookups of a cached key do not allocate. The returned span stays
-// valid until the next weights() call.
+// Caches weights per (method, N, parameters, branch). The part that depends on the rest context
+// (its counts P and Q) is laid out on every lookup, in O(N + P + Q), so one entry serves every
+// context. Bounded: least recently used entries are evicted beyond `max_entries`. Lookups of a
+// cached key do not allocate once the output has grown to the longest vector. The returned span
+// stays valid until the next weights() or ofi_end_velocity() call.
 class NoiseWeightCache {
  public:
   explicit NoiseWeightCache(std::size_t max_entries = 256);
@@ -54,12 +56,18 @@ class NoiseWeightCache {
                                             bool ofi_blended);
   // ofi_end_velocity_weights(), cached the same way.
   Expected<std::span<const double>> ofi_end_velocity(std::size_t n, const EstimatorParams& params);
+  // Grows the output to `count` weights now, so that no lookup up to that length allocates.
+  void reserve(std::size_t count);
+  // Lookups that had to compute their weights.
+  std::uint64_t misses() const { return misses_; }
 
  private:
   struct Entry;
   Expected<std::span<const double>> lookup(const Entry& key, const EstimatorParams& params);
   std::vector<Entry> entries_;
-  std::vector<double> scratch_;  // adjoint work space, grown to the longest N seen
+  std::vector<double> scratch_;  // adjoint work space, 2·N for the longest N seen
+  std::vector<double> out_;      // the returned weights, laid out for the caller's rest context
+  std::uint64_t misses_ = 0;
   std::size_t max_entries_;
   std::uint64_t tick_ = 0;
 };

@@ -9,9 +9,13 @@
 namespace gaitd::core {
 namespace {
 
-bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
+bool finite(const Vec3& v) {
+  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+}
 
-int axis_index(Axis axis) { return static_cast<int>(axis); }
+int axis_index(Axis axis) {
+  return static_cast<int>(axis);
+}
 
 }  // namespace
 
@@ -42,8 +46,9 @@ StreamPipeline::StreamPipeline(StreamId id, const StreamInfo& info, const Pipeli
   window_.resize(window);
   window_linear_.resize(window);
   // Longest segment: max_segment_s plus both margins, plus slack for rounding.
-  const auto max_samples = static_cast<std::size_t>(
-      std::ceil((config.segmentation.max_segment_s + 2 * config.segmentation.margin_s) * fs_)) + 16;
+  const auto max_samples = static_cast<std::size_t>(std::ceil(
+                               (config.segmentation.max_segment_s + 2 * config.segmentation.margin_s) * fs_)) +
+                           16;
   workspace_.reserve(max_samples);
   if (config.ofi.fc) {
     ofi_fc_ = *config.ofi.fc;
@@ -99,8 +104,8 @@ void StreamPipeline::process_sample(const RawSample& raw, EventSink& sink) {
     m.t = s.t;
     m.acc = orientation_.rotation * s.acc - Vec3(0.0, 0.0, orientation_.gravity);
     m.lost_before = s.lost_before;
-    m.saturated = saturation_level_ > 0.0 && (s.acc.cwiseAbs().maxCoeff() >= saturation_level_ ||
-                                              (s.flags & kDeviceClipped) != 0);
+    m.saturated = saturation_level_ > 0.0 &&
+                  (s.acc.cwiseAbs().maxCoeff() >= saturation_level_ || (s.flags & kDeviceClipped) != 0);
     if (publish_sample) {
       sample_event.motion = m.acc;
       sample_event.calibrated = true;
@@ -118,6 +123,12 @@ void StreamPipeline::process_sample(const RawSample& raw, EventSink& sink) {
         sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kDiscarded, s.t});
         break;
       case SegmentEvent::kNone:
+        if (prepared_segment_ != segment_number_) {
+          if (const auto shape = segmenter_->ending()) {
+            prepare_segment(*shape);
+            prepared_segment_ = segment_number_;
+          }
+        }
         break;
     }
   }
@@ -154,8 +165,11 @@ void StreamPipeline::feed_calibration(const CalibratedSample& s, EventSink& sink
   const double seg_sigma = sigma_.maxCoeff();
   if (segmenter_)
     segmenter_->set_sigma(seg_sigma);
-  else
+  else {
     segmenter_.emplace(config_.segmentation, config_.ddi_window_s, fs_, seg_sigma);
+    // The longest weight vector a segment can need, allocated here rather than on a close.
+    noise_cache_.reserve(segmenter_->capacity() + segmenter_->max_context());
+  }
   calibrated_ = true;
   recalibrate_ = false;
   window_fill_ = 0;
@@ -241,14 +255,41 @@ void StreamPipeline::handle_closed(EventSink& sink) {
   sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kClosed, segment.t_end});
 }
 
-void StreamPipeline::estimate_segment(const ClosedSegment& segment, SegmentResult& result) {
-  const int ax = axis_index(config_.axis);
+EstimatorParams StreamPipeline::segment_params(std::size_t rest_window, const RestContext& context) const {
   EstimatorParams params;
   params.fs = fs_;
-  params.rest_window = std::max<std::size_t>(1, segment.rest_window);
-  params.rest_context = segment.context;
+  params.rest_window = std::max<std::size_t>(1, rest_window);
+  params.rest_context = context;
   params.ofi_close = config_.ofi.close;
   params.ofi_beta = config_.ofi.beta;
+  return params;
+}
+
+// The motion has ended and the segment's samples are final: compute what depends on its length
+// only (the noise weights of every method, OFI's closure weights and blend curve) now, so that
+// the closing sample, whose DISTANCE clients wait for, finds them cached. The work is the same
+// as on a close; the results do not change (they are pure functions of the length and params).
+void StreamPipeline::prepare_segment(const SegmentShape& shape) {
+  EstimatorParams params = segment_params(shape.rest_window, shape.context);
+  for (Method method : kAllMethods) {
+    if (!config_.methods.contains(method)) continue;
+    if (method != Method::kOfi) {
+      (void)noise_cache_.weights(method, shape.samples, params, false);
+      continue;
+    }
+    if (!ofi_fc_) continue;
+    params.ofi_fc = *ofi_fc_;
+    (void)noise_cache_.ofi_end_velocity(shape.samples, params);
+    // Which branch OFI takes depends on the samples still to come only through the closure test.
+    (void)noise_cache_.weights(method, shape.samples, params, true);
+    (void)noise_cache_.weights(method, shape.samples, params, false);
+    prepare_estimate(method, shape.samples, params, workspace_);
+  }
+}
+
+void StreamPipeline::estimate_segment(const ClosedSegment& segment, SegmentResult& result) {
+  const int ax = axis_index(config_.axis);
+  EstimatorParams params = segment_params(segment.rest_window, segment.context);
   const Vec3 weights = orientation_.rotation.row(ax).transpose();
 
   double peak = 0.0, low = 0.0, slope = 0.0;

@@ -5,8 +5,8 @@
 // is what makes a replay bit-identical. Allocates at construction only.
 #include <functional>
 #include <memory>
-#include <span>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "core/calibration/intrinsic.hpp"
@@ -28,10 +28,10 @@ class EventSink {
 
 struct StreamCounters {
   std::uint64_t samples = 0;
-  std::uint64_t rejected = 0;         // non-finite samples dropped
-  std::uint64_t lost = 0;             // device-reported losses (lost_before)
-  std::uint64_t segments = 0;         // DISTANCE events emitted
-  std::uint64_t discarded = 0;        // candidate segments discarded as noise
+  std::uint64_t rejected = 0;   // non-finite samples dropped
+  std::uint64_t lost = 0;       // device-reported losses (lost_before)
+  std::uint64_t segments = 0;   // DISTANCE events emitted
+  std::uint64_t discarded = 0;  // candidate segments discarded as noise
   std::uint64_t calibrations = 0;
   std::uint64_t calibration_refusals = 0;  // windows not at rest
 };
@@ -63,11 +63,13 @@ class StreamPipeline {
   std::optional<double> ofi_fc() const { return ofi_fc_; }
 
  private:
-  StreamPipeline(StreamId id, const StreamInfo& info, const PipelineConfig& config,
-                 IntrinsicCalibrator acc_cal, IntrinsicCalibrator mag_cal, IntrinsicCalibrator gyro_cal);
+  StreamPipeline(StreamId id, const StreamInfo& info, const PipelineConfig& config, IntrinsicCalibrator acc_cal,
+                 IntrinsicCalibrator mag_cal, IntrinsicCalibrator gyro_cal);
   void feed_calibration(const CalibratedSample& s, EventSink& sink);
   void handle_closed(EventSink& sink);
   void estimate_segment(const ClosedSegment& segment, SegmentResult& result);
+  EstimatorParams segment_params(std::size_t rest_window, const RestContext& context) const;
+  void prepare_segment(const SegmentShape& shape);
   double rest_limit() const;
 
   StreamId id_;
@@ -89,13 +91,14 @@ class StreamPipeline {
 
   std::optional<Segmenter> segmenter_;
   std::uint32_t segment_number_ = 0;
+  std::uint32_t prepared_segment_ = 0;  // the last segment prepare_segment() ran for
   std::optional<double> ofi_fc_;
   bool ofi_search_pending_ = true;
   bool ofi_closed_ = true;
   EstimatorWorkspace workspace_;
   NoiseWeightCache noise_cache_;
   double last_t_ = 0.0;
-  bool counts_ = false;  // samples arrive in raw counts (intrinsic calibration applied here)
+  bool counts_ = false;            // samples arrive in raw counts (intrinsic calibration applied here)
   double saturation_level_ = 0.0;  // |a| ≥ this on any axis → saturated
   std::uint32_t sample_decimation_ = 0;
   std::uint64_t sample_index_ = 0;

@@ -208,6 +208,16 @@ SegmentEvent Segmenter::close(std::uint32_t extra_quality) {
   return SegmentEvent::kClosed;
 }
 
+std::optional<SegmentShape> Segmenter::ending() const {
+  if (state_ != State::kRestAfter) return std::nullopt;
+  SegmentShape shape;
+  shape.samples = count_;
+  shape.rest_window = rest_window_for(count_);
+  shape.context.before = context_.before;
+  shape.context.after = rest_after_n_;
+  return shape;
+}
+
 SegmentEvent Segmenter::push(const MotionSample& sample) {
   closed_ = ClosedSegment{};
   if (!usable_) {

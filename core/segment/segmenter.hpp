@@ -60,6 +60,13 @@ struct ClosedSegment {
   RestContext context;
 };
 
+// What a segment will be when it closes, known before its closing sample (Segmenter::ending()).
+struct SegmentShape {
+  std::size_t samples = 0;
+  std::size_t rest_window = 1;
+  RestContext context;  // counts only: the means are not known yet
+};
+
 class Segmenter {
  public:
   // sigma: rest noise of the motion acceleration norm's components (m/s², from calibration);
@@ -76,6 +83,11 @@ class Segmenter {
   SegmentEvent push(const MotionSample& sample);
   // After push() returned kClosed: the segment. Otherwise empty.
   const ClosedSegment& closed() const { return closed_; }
+  // motion mode, while the rest after a segment whose motion has ended is collected: the samples
+  // are final, and the segment closes with this shape unless the rest is cut short (the close
+  // then has fewer context.after samples). Lets a caller do its per-length work (noise weights)
+  // before the closing sample instead of on it. Empty otherwise.
+  std::optional<SegmentShape> ending() const;
   // Time of onset − margin of the segment that push() reported kOpened.
   double opened_at() const { return opened_at_; }
   // marks mode: a mark at device time t closes the running segment and opens the next.
@@ -88,6 +100,8 @@ class Segmenter {
 
   double sigma() const { return sigma_; }
   std::size_t capacity() const { return buffer_.size(); }
+  // The most rest-context samples a closed segment carries (before + after, motion mode).
+  std::size_t max_context() const { return rest_before_n_ + rest_after_n_; }
   // Samples refused: non-finite or beyond kMaxAcceleration (counted as lost before the next
   // sample), or any sample under an unusable configuration.
   std::uint64_t rejected_samples() const { return rejected_; }

@@ -237,33 +237,66 @@ TEST(NoiseWeightCache, ReturnsTheWeightsAndEvictsTheLeastRecentlyUsed) {
   p.rest_window = 10;
   p.ofi_fc = 0.3;
   NoiseWeightCache cache(2);
-  auto expect_weights = [&](Method m, std::size_t n, bool blend) {
+  // The cached weights equal method_weights() bit for bit; `computed` says whether this lookup
+  // had to compute them (a miss) or found them (a hit).
+  auto expect_weights = [&](Method m, std::size_t n, bool blend, bool computed) {
+    const std::uint64_t before = cache.misses();
     auto got = cache.weights(m, n, p, blend);
-    EXPECT_TRUE(got);
-    std::vector<double> c(n);
-    EXPECT_TRUE(method_weights(m, n, p, blend, c));
-    EXPECT_EQ(std::vector<double>(got->begin(), got->end()), c);
-    return got->data();
+    ASSERT_TRUE(got);
+    std::vector<double> c(weight_count(n, p));
+    ASSERT_TRUE(method_weights(m, n, p, blend, c));
+    EXPECT_EQ(std::vector<double>(got->begin(), got->end()), c) << method_name(m) << " n=" << n;
+    EXPECT_EQ(cache.misses() - before, computed ? 1u : 0u) << method_name(m) << " n=" << n;
   };
-  const double* a = expect_weights(Method::kOfi, 100, true);
-  const double* b = expect_weights(Method::kDdi, 120, false);
-  EXPECT_EQ(expect_weights(Method::kOfi, 100, true), a);  // hit: the same storage
-  expect_weights(Method::kOfi, 100, false);               // the other branch: a new key, evicts DDI
-  EXPECT_EQ(expect_weights(Method::kOfi, 100, true), a);  // still cached
-  (void)b;
-  expect_weights(Method::kDdi, 120, false);  // recomputed correctly after its eviction
+  expect_weights(Method::kOfi, 100, true, true);
+  expect_weights(Method::kDdi, 120, false, true);
+  expect_weights(Method::kOfi, 100, true, false);  // hit
+  expect_weights(Method::kOfi, 100, false, true);  // the other branch: a new key, evicts DDI
+  expect_weights(Method::kOfi, 100, true, false);  // still cached
+  expect_weights(Method::kDdi, 120, false, true);  // recomputed correctly after its eviction
   // Parameters a method does not use are not part of its key.
-  const double* cms = expect_weights(Method::kCms, 90, false);
+  expect_weights(Method::kCms, 90, false, true);
   p.ofi_fc = 1.5;
   p.rest_window = 3;
-  EXPECT_EQ(expect_weights(Method::kCms, 90, true), cms);
-  // The rest context sets the length of every method's vector; its means are not part of the key.
+  expect_weights(Method::kCms, 90, true, false);
+  // The rest context sets the length of every method's vector and where DDI's and OFI's rest
+  // means spread; one entry serves every context, laid out per lookup, and its means are not
+  // part of the key.
   p.rest_context.before = 40;
-  auto with_context = cache.weights(Method::kCms, 90, p, false);
-  ASSERT_TRUE(with_context);
-  EXPECT_EQ(with_context->size(), 130u);
+  expect_weights(Method::kCms, 90, false, false);
+  EXPECT_EQ(cache.weights(Method::kCms, 90, p, false)->size(), 130u);
   p.rest_context.before_mean = Vec3(1.0, 2.0, 3.0);
-  EXPECT_EQ(cache.weights(Method::kCms, 90, p, false)->data(), with_context->data());
+  expect_weights(Method::kCms, 90, false, false);
+  expect_weights(Method::kDdi, 90, false, true);
+  for (std::size_t after : {0, 1, 7, 51}) {
+    p.rest_context.after = after;
+    expect_weights(Method::kDdi, 90, false, false);
+    EXPECT_EQ(cache.weights(Method::kDdi, 90, p, false)->size(), 130u + after);
+  }
+  p.rest_context.before = 0;
+  expect_weights(Method::kDdi, 90, false, false);
+  p.rest_window = 4;  // DDI's end window sets v_e: a new key
+  expect_weights(Method::kDdi, 90, false, true);
+  // OFI's rest window only sets where its padding levels spread.
+  expect_weights(Method::kOfi, 90, true, true);
+  p.rest_window = 9;
+  p.rest_context = RestContext{12, Vec3::Zero(), 5, Vec3::Zero()};
+  expect_weights(Method::kOfi, 90, true, false);
+  {
+    const std::uint64_t before = cache.misses();
+    auto got = cache.ofi_end_velocity(90, p);
+    ASSERT_TRUE(got);
+    std::vector<double> c(weight_count(90, p));
+    ASSERT_TRUE(ofi_end_velocity_weights(90, p, c));
+    EXPECT_EQ(std::vector<double>(got->begin(), got->end()), c);
+    p.rest_context.after = 30;
+    got = cache.ofi_end_velocity(90, p);
+    ASSERT_TRUE(got);
+    c.resize(weight_count(90, p));
+    ASSERT_TRUE(ofi_end_velocity_weights(90, p, c));
+    EXPECT_EQ(std::vector<double>(got->begin(), got->end()), c);
+    EXPECT_EQ(cache.misses() - before, 1u);
+  }
 }
 
 TEST(NoiseWeightCache, ReportsErrorsWithoutCachingThem) {

@@ -1,9 +1,9 @@
-#include <gtest/gtest.h>
-
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <gtest/gtest.h>
 #include <new>
+#include <set>
 
 #include "core/pipeline/stream_pipeline.hpp"
 #include "tests/support/counting_new.hpp"
@@ -11,7 +11,6 @@
 
 using namespace gaitd;
 using namespace gaitd::core;
-
 
 namespace {
 struct Collect final : EventSink {
@@ -88,20 +87,49 @@ TEST(StreamPipeline, SameInputGivesIdenticalOutput) {
 }
 
 TEST(StreamPipeline, NoHeapAllocationPerSampleInSteadyState) {
-  // Two identical periods: the first warms caches (noise weights for each segment length, OFI
-  // calibration), the second must not allocate at all.
+  // Two identical periods: the first warms caches (noise weights for each segment length), the
+  // second must not allocate at all. A fixed OFI cut-off: with the default search, the first close
+  // finds it, so only the second period's segment has both OFI branches prepared before its close.
   auto profile = *sim::sensor_profile("ls:noise");
   const auto samples = test::simulate_ln("paper:exp2", "ls:noise", 2 * 7.5, 11);
-  auto pipeline = std::move(*StreamPipeline::create(0, test::ln_stream_info(profile, "s"), PipelineConfig{}));
+  PipelineConfig config;
+  config.ofi.fc = 0.1;
+  auto pipeline = std::move(*StreamPipeline::create(0, test::ln_stream_info(profile, "s"), config));
   Preallocated sink;
-  const std::size_t half = samples.size() / 2;
-  for (std::size_t i = 0; i < half; ++i) pipeline->process_sample(samples[i], sink);
+  const std::size_t warm = samples.size() / 2;
+  for (std::size_t i = 0; i < warm; ++i) pipeline->process_sample(samples[i], sink);
   const std::size_t segments_before = sink.results.size();
   const auto before = test::allocation_count();
-  for (std::size_t i = half; i < samples.size(); ++i) pipeline->process_sample(samples[i], sink);
+  for (std::size_t i = warm; i < samples.size(); ++i) pipeline->process_sample(samples[i], sink);
   const auto after = test::allocation_count();
   EXPECT_GT(sink.results.size(), segments_before) << "the second period must close segments too";
-  EXPECT_EQ(after - before, 0u) << "allocations while processing " << samples.size() - half << " samples";
+  EXPECT_EQ(after - before, 0u) << "allocations while processing " << samples.size() - warm << " samples";
+}
+
+TEST(StreamPipeline, ClosingSamplesFindTheirWeightsPrepared) {
+  // Nearly every segment has a new length here, yet no closing sample computes (allocates) noise weights:
+  // they were prepared once the motion ended (Segmenter::ending()), ahead of the DISTANCE.
+  auto profile = *sim::sensor_profile("ls:noise");
+  const auto samples = test::simulate_ln("paper", "ls:noise", 40.0, 5);
+  PipelineConfig config;
+  config.ofi.fc = 0.1;
+  auto pipeline = std::move(*StreamPipeline::create(0, test::ln_stream_info(profile, "s"), config));
+  Preallocated sink;
+  std::set<std::uint32_t> lengths;
+  std::size_t closes = 0;
+  for (const auto& s : samples) {
+    const std::size_t results = sink.results.size();
+    const auto before = test::allocation_count();
+    pipeline->process_sample(s, sink);
+    const auto allocations = test::allocation_count() - before;
+    if (sink.results.size() == results) continue;
+    ++closes;
+    lengths.insert(sink.results.back().samples);
+    EXPECT_EQ(allocations, 0u) << "segment " << sink.results.back().segment << " of " << sink.results.back().samples
+                               << " samples";
+  }
+  EXPECT_GE(closes, 8u);
+  EXPECT_GE(lengths.size(), 8u) << "the test needs segments of new lengths";
 }
 
 TEST(StreamPipeline, NonFiniteSamplesAreRejectedAndCounted) {

@@ -157,6 +157,50 @@ TEST(SegmenterChain, RestContextIsTheStillnessAroundTheSegment) {
   EXPECT_EQ(closed, 4);
 }
 
+// ending(): from the sample after which the motion is over until the close, the shape the segment
+// closes with (the rest after it runs its full 0.1 s here); empty before and after that span.
+TEST(SegmenterChain, EndingAnnouncesTheClosingShape) {
+  ChainOptions opt;
+  opt.profile = "ls";
+  opt.scenario = "paper:exp2";
+  opt.repeat = true;
+  opt.duration = 2 * sim::Scenario::parse(opt.scenario)->period();
+  const test::Chain chain = run_chain(opt);
+  Segmenter seg(SegmentationConfig{}, std::nullopt, chain.fs, chain.sigma);
+  const auto after_n = static_cast<std::size_t>(std::llround(0.1 * chain.fs));
+  std::optional<SegmentShape> announced;
+  std::size_t announced_at = 0;
+  int closed = 0;
+  for (std::size_t k = calib_samples(chain); k < chain.samples.size(); ++k) {
+    const SegmentEvent event = seg.push(chain.samples[k]);
+    if (event == SegmentEvent::kClosed) {
+      ++closed;
+      const ClosedSegment& c = seg.closed();
+      ASSERT_TRUE(announced) << "segment " << closed << " closed unannounced";
+      EXPECT_EQ(announced->samples, c.acc.size());
+      EXPECT_EQ(announced->rest_window, c.rest_window);
+      EXPECT_EQ(announced->context.before, c.context.before);
+      EXPECT_EQ(announced->context.after, c.context.after);
+      EXPECT_EQ(k - announced_at, after_n);  // announced on the segment's last sample
+      EXPECT_FALSE(seg.ending());
+      announced.reset();
+      continue;
+    }
+    const auto shape = seg.ending();
+    if (!shape) {
+      EXPECT_FALSE(announced) << "an announced segment must close at once when its rest is cut short";
+      continue;
+    }
+    if (!announced) {
+      announced = shape;
+      announced_at = k;
+    }
+    EXPECT_EQ(shape->samples, announced->samples);  // the samples are final
+    EXPECT_TRUE(seg.in_segment());
+  }
+  EXPECT_EQ(closed, 4);
+}
+
 // The whole paper scenario, looped twice: 16 strokes per period, each found once.
 TEST(SegmenterChain, PaperScenarioRepeated) {
   for (const char* profile : {"xs", "ls", "wr"}) {
