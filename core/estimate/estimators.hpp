@@ -55,6 +55,12 @@ class EstimatorWorkspace {
 // rest_context.before + N + rest_context.after.
 std::size_t weight_count(std::size_t n, const EstimatorParams& params);
 
+// DDI and OFI average their rest windows with the rest context (EstimatorParams::rest_context);
+// the other methods read the segment's samples alone.
+constexpr bool reads_rest_context(Method method) {
+  return method == Method::kDdi || method == Method::kOfi;
+}
+
 // The per-length set-up estimate() does for a segment of n samples (OFI: the filter for (fc, fs)
 // and the blend weights for (n, β)), done ahead, for a caller that knows a segment's length before
 // its last sample (Segmenter::ending()): the estimate then costs what a repeated length costs. Does

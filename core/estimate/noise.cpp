@@ -136,7 +136,7 @@ void compose(Method method, std::size_t n, const EstimatorParams& p, std::span<c
   std::fill(c.begin(), c.begin() + static_cast<std::ptrdiff_t>(g0), 0.0);
   std::copy(core.begin(), core.end(), c.begin() + static_cast<std::ptrdiff_t>(g0));
   std::fill(c.begin() + static_cast<std::ptrdiff_t>(g0 + n), c.end(), 0.0);
-  if (method != Method::kDdi && method != Method::kOfi) return;
+  if (!reads_rest_context(method)) return;
   const detail::RestWindows windows = detail::rest_windows(n, p.rest_window, p.rest_context);
   if (method == Method::kDdi) {
     double to_as = 0.0, to_ae = 0.0;  // drift = a_s·(1 − r) + a_e·r

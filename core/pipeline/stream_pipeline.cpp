@@ -265,25 +265,36 @@ EstimatorParams StreamPipeline::segment_params(std::size_t rest_window, const Re
   return params;
 }
 
-// The motion has ended and the segment's samples are final: compute what depends on its length
-// only (the noise weights of every method, OFI's closure weights and blend curve) now, so that
-// the closing sample, whose DISTANCE clients wait for, finds them cached. The work is the same
-// as on a close; the results do not change (they are pure functions of the length and params).
+// The motion has ended and the segment's samples are final; only the rest after it is still to
+// come. Do now what does not depend on that rest, so that the closing sample, whose DISTANCE
+// clients wait for, has less to do: the noise weights of every method (functions of the length),
+// OFI's closure weights and blend curve, and the whole estimate and noise of the methods that read
+// the samples alone. The same functions on the same inputs: the results are those of a close.
 void StreamPipeline::prepare_segment(const SegmentShape& shape) {
+  const std::size_t n = shape.acc.size();
   EstimatorParams params = segment_params(shape.rest_window, shape.context);
+  const Vec3 weights = orientation_.rotation.row(axis_index(config_.axis)).transpose();
   for (Method method : kAllMethods) {
+    EarlyEstimate& early = early_[static_cast<std::size_t>(method)];
+    early.ready = false;
     if (!config_.methods.contains(method)) continue;
     if (method != Method::kOfi) {
-      (void)noise_cache_.weights(method, shape.samples, params, false);
+      auto c = noise_cache_.weights(method, n, params, false);
+      if (reads_rest_context(method) || !c) continue;
+      auto est = estimate(method, shape.acc, params, workspace_);
+      if (!est) continue;
+      early.estimate = *est;
+      early.noise = predicted_noise_rotated(*c, weights, sigma_, phi_);
+      early.ready = true;
       continue;
     }
     if (!ofi_fc_) continue;
     params.ofi_fc = *ofi_fc_;
-    (void)noise_cache_.ofi_end_velocity(shape.samples, params);
-    // Which branch OFI takes depends on the samples still to come only through the closure test.
-    (void)noise_cache_.weights(method, shape.samples, params, true);
-    (void)noise_cache_.weights(method, shape.samples, params, false);
-    prepare_estimate(method, shape.samples, params, workspace_);
+    (void)noise_cache_.ofi_end_velocity(n, params);
+    // Which branch OFI takes depends on the rest still to come (its closure test).
+    (void)noise_cache_.weights(method, n, params, true);
+    (void)noise_cache_.weights(method, n, params, false);
+    prepare_estimate(method, n, params, workspace_);
   }
 }
 
@@ -309,10 +320,23 @@ void StreamPipeline::estimate_segment(const ClosedSegment& segment, SegmentResul
     result.quality |= kQualityBandwidth;
   if (!ofi_closed_) result.quality |= kQualityNotClosed;
 
+  // prepare_segment() ran for this segment (it always does unless the segment closed without its
+  // motion ending: too long, device lost). The context's means are finite whenever the samples
+  // are, as the segmenter accepts finite samples only; checked anyway, as estimate() does.
+  const bool early = prepared_segment_ == segment_number_ && segment.context.before_mean.allFinite() &&
+                     segment.context.after_mean.allFinite();
   for (Method method : kAllMethods) {
     MethodEstimate& out = result.estimates[static_cast<std::size_t>(method)];
     out.method = method;
     if (!config_.methods.contains(method)) continue;
+    if (const EarlyEstimate& e = early_[static_cast<std::size_t>(method)]; early && e.ready) {
+      out.present = true;
+      out.finite = e.estimate.finite;
+      out.vector = e.estimate.displacement;
+      out.distance = e.estimate.displacement[ax];
+      out.noise = e.noise;
+      continue;
+    }
     if (method == Method::kOfi) {
       if (!ofi_fc_) continue;  // no cut-off yet: OFI waits for its calibration segment
       params.ofi_fc = *ofi_fc_;

@@ -92,6 +92,13 @@ class StreamPipeline {
   std::optional<Segmenter> segmenter_;
   std::uint32_t segment_number_ = 0;
   std::uint32_t prepared_segment_ = 0;  // the last segment prepare_segment() ran for
+  // prepare_segment()'s estimates of the methods that do not read the rest context.
+  struct EarlyEstimate {
+    bool ready = false;
+    EstimateResult estimate;
+    double noise = 0.0;
+  };
+  std::array<EarlyEstimate, kMethodCount> early_{};
   std::optional<double> ofi_fc_;
   bool ofi_search_pending_ = true;
   bool ofi_closed_ = true;

@@ -211,10 +211,11 @@ SegmentEvent Segmenter::close(std::uint32_t extra_quality) {
 std::optional<SegmentShape> Segmenter::ending() const {
   if (state_ != State::kRestAfter) return std::nullopt;
   SegmentShape shape;
-  shape.samples = count_;
+  shape.acc = std::span<const Vec3>(buffer_.data(), count_);
   shape.rest_window = rest_window_for(count_);
-  shape.context.before = context_.before;
+  shape.context = context_;
   shape.context.after = rest_after_n_;
+  shape.context.after_mean = Vec3::Zero();
   return shape;
 }
 

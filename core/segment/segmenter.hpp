@@ -62,9 +62,9 @@ struct ClosedSegment {
 
 // What a segment will be when it closes, known before its closing sample (Segmenter::ending()).
 struct SegmentShape {
-  std::size_t samples = 0;
+  std::span<const Vec3> acc;  // the segment's samples, final: valid until the next push()
   std::size_t rest_window = 1;
-  RestContext context;  // counts only: the means are not known yet
+  RestContext context;  // the counts, and the mean before; the mean after is not known yet
 };
 
 class Segmenter {

@@ -1,10 +1,12 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <gtest/gtest.h>
 #include <new>
 #include <set>
 
+#include "core/estimate/noise.hpp"
 #include "core/pipeline/stream_pipeline.hpp"
 #include "tests/support/counting_new.hpp"
 #include "tests/unit/core/pipeline/pipeline_fixture.hpp"
@@ -130,6 +132,59 @@ TEST(StreamPipeline, ClosingSamplesFindTheirWeightsPrepared) {
   }
   EXPECT_GE(closes, 8u);
   EXPECT_GE(lengths.size(), 8u) << "the test needs segments of new lengths";
+}
+
+TEST(StreamPipeline, ResultsAreTheEstimatorsOnTheClosedSegment) {
+  // Bit for bit what estimate(), method_weights() and predicted_noise_rotated() give on the
+  // segment's samples and parameters: whether a value was computed on the close or ahead of it
+  // (prepare_segment()) cannot show. Both the default OFI search and a fixed cut-off.
+  for (const bool fixed_fc : {false, true}) {
+    SCOPED_TRACE(fixed_fc ? "fixed OFI cut-off" : "OFI cut-off search");
+    auto profile = *sim::sensor_profile("ls:noise");
+    const auto samples = test::simulate_ln("paper", "ls:noise", 40.0, 3);
+    PipelineConfig config;
+    if (fixed_fc) config.ofi.fc = 0.1;
+    auto pipeline = std::move(*StreamPipeline::create(0, test::ln_stream_info(profile, "s"), config));
+    struct Closed {
+      SegmentResult result;
+      std::vector<Vec3> acc;
+      EstimatorParams params;
+    };
+    std::vector<Closed> closed;
+    pipeline->set_segment_observer([&](const SegmentResult& r, std::span<const Vec3> acc, const EstimatorParams& p) {
+      closed.push_back({r, std::vector<Vec3>(acc.begin(), acc.end()), p});
+    });
+    Collect sink;
+    for (const auto& s : samples) pipeline->process_sample(s, sink);
+    const CalibrationResult* orientation = nullptr;
+    for (const auto& e : sink.events)
+      if (const auto* c = std::get_if<CalibrationResult>(&e); c && c->kind == CalibrationKind::kOrientation && c->ok)
+        orientation = c;
+    ASSERT_NE(orientation, nullptr);
+    ASSERT_GE(closed.size(), 8u);
+    auto same = [](double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; };
+    EstimatorWorkspace ws(20000);
+    for (const Closed& c : closed) {
+      const int ax = static_cast<int>(c.result.axis);
+      const Vec3 row = orientation->rotation.row(ax).transpose();
+      for (Method m : kAllMethods) {
+        const MethodEstimate& out = c.result.estimates[static_cast<std::size_t>(m)];
+        if (!out.present) {
+          EXPECT_TRUE(m == Method::kOfi && !fixed_fc && c.result.segment == 1) << method_name(m);
+          continue;
+        }
+        EstimatorParams p = c.params;
+        if (m == Method::kOfi) p.ofi_fc = out.ofi_fc;
+        auto est = estimate(m, c.acc, p, ws);
+        ASSERT_TRUE(est);
+        EXPECT_TRUE(same(out.distance, est->displacement[ax])) << method_name(m) << " segment " << c.result.segment;
+        std::vector<double> w(weight_count(c.acc.size(), p));
+        ASSERT_TRUE(method_weights(m, c.acc.size(), p, out.ofi_blended, w));
+        EXPECT_TRUE(same(out.noise, predicted_noise_rotated(w, row, orientation->sigma, orientation->phi)))
+            << method_name(m) << " segment " << c.result.segment;
+      }
+    }
+  }
 }
 
 TEST(StreamPipeline, NonFiniteSamplesAreRejectedAndCounted) {

@@ -177,9 +177,11 @@ TEST(SegmenterChain, EndingAnnouncesTheClosingShape) {
       ++closed;
       const ClosedSegment& c = seg.closed();
       ASSERT_TRUE(announced) << "segment " << closed << " closed unannounced";
-      EXPECT_EQ(announced->samples, c.acc.size());
+      EXPECT_EQ(announced->acc.size(), c.acc.size());
+      EXPECT_EQ(announced->acc.data(), c.acc.data());
       EXPECT_EQ(announced->rest_window, c.rest_window);
       EXPECT_EQ(announced->context.before, c.context.before);
+      EXPECT_EQ(announced->context.before_mean, c.context.before_mean);
       EXPECT_EQ(announced->context.after, c.context.after);
       EXPECT_EQ(k - announced_at, after_n);  // announced on the segment's last sample
       EXPECT_FALSE(seg.ending());
@@ -195,7 +197,8 @@ TEST(SegmenterChain, EndingAnnouncesTheClosingShape) {
       announced = shape;
       announced_at = k;
     }
-    EXPECT_EQ(shape->samples, announced->samples);  // the samples are final
+    EXPECT_EQ(shape->acc.size(), announced->acc.size());  // the samples are final
+    EXPECT_EQ(shape->acc.data(), announced->acc.data());
     EXPECT_TRUE(seg.in_segment());
   }
   EXPECT_EQ(closed, 4);
