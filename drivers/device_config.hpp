@@ -11,14 +11,17 @@
 namespace gaitd::drivers {
 
 struct DeviceConfig {
-  std::string driver;               // "xsens-mti" | "shimmer3"
-  std::string port = "auto";        // path | "auto" | "usb:VID:PID[:SERIAL]" | "emulate:SCENARIO[,key=value…]"
-  std::string name;                 // optional label; default: the device id
-  double rate_hz = 0.0;             // 0 = driver default (Xsens 100 Hz legacy / 400 Hz MTData2, Shimmer3 512 Hz)
-  std::vector<std::string> sensors; // empty = driver default (Xsens: acc, gyr, mag; Shimmer3: accel_ln, accel_wr, mag)
-  double wr_range_g = 8.0;          // Shimmer3 wide-range accelerometer range: 2, 4, 8, 16
-  std::uint32_t baud = 0;           // 0 = detect (Xsens) / 115200
-  std::string output = "auto";      // Xsens: "auto" | "mtdata2" | "legacy"
+  std::string driver;                // "xsens-mti" | "shimmer3"
+  std::string port = "auto";         // path | "auto" | "usb:VID:PID[:SERIAL]" | "emulate:SCENARIO[,key=value…]"
+  std::string name;                  // optional label; default: the device id
+  double rate_hz = 0.0;              // 0 = driver default (Xsens 100 Hz legacy / 400 Hz MTData2, Shimmer3 512 Hz)
+  std::vector<std::string> sensors;  // empty = driver default (Xsens: acc, gyr, mag; Shimmer3: accel_ln, accel_wr, mag)
+  double wr_range_g = 8.0;           // Shimmer3 wide-range accelerometer range: 2, 4, 8, 16
+  std::uint32_t baud = 0;            // 0 = detect (Xsens) / 115200
+  std::string output = "auto";       // Xsens: "auto" | "mtdata2" | "legacy"
+  // The daemon's read pacing while streaming (docs/CONFIGURATION.md): at most one read per this
+  // interval unless a segment may be about to close; 0 = read every frame as it arrives.
+  double read_pacing_ms = 8.0;
 };
 
 // Hints for decoding a raw byte stream without a handshake (`gaitctl decode`, `analyze --driver`).

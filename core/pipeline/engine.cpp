@@ -224,6 +224,7 @@ bool PipelineEngine::drain_once() {
     slot->discarded.store(c.discarded, std::memory_order_relaxed);
     slot->calibrations.store(c.calibrations, std::memory_order_relaxed);
     slot->refusals.store(c.calibration_refusals, std::memory_order_relaxed);
+    slot->input->closing_soon_.store(slot->pipeline->closing_soon(), std::memory_order_relaxed);
   }
   std::erase_if(active_, [](Slot* s) { return s->removed && s->input->ring_.read_available() == 0; });
   if (sink.take_published() && on_output_) on_output_();

@@ -35,6 +35,9 @@ class StreamInput {
   bool push_sample(const RawSample& sample);
   bool push_command(const StreamCommand& command);
   std::uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
+  // StreamPipeline::closing_soon() as of the last batch processed; true until the first. A hint
+  // for the producer's read pacing (DeviceLink), so relaxed.
+  bool closing_soon() const { return closing_soon_.load(std::memory_order_relaxed); }
 
  private:
   friend class PipelineEngine;
@@ -44,6 +47,7 @@ class StreamInput {
   StreamId id_;
   boost::lockfree::spsc_queue<StreamItem> ring_;
   std::atomic<std::uint64_t> dropped_{0};
+  std::atomic<bool> closing_soon_{true};
 };
 
 class PipelineEngine {

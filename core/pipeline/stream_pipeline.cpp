@@ -64,6 +64,12 @@ double StreamPipeline::rest_limit() const {
   return std::max({2.0 * config_.segmentation.rest_sigma * sigma, 4.0 * info_.accel.resolution, 0.02});
 }
 
+bool StreamPipeline::closing_soon() const {
+  if (!segmenter_) return false;
+  if (config_.segmentation.mode != SegmentationMode::kMotion) return true;
+  return segmenter_->may_close_soon();
+}
+
 void StreamPipeline::process(const StreamItem& item, EventSink& sink) {
   if (item.is_command)
     process_command(item.command, sink);

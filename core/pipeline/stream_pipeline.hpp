@@ -61,6 +61,11 @@ class StreamPipeline {
   const StreamInfo& info() const { return info_; }
   bool calibrated() const { return calibrated_; }
   std::optional<double> ofi_fc() const { return ofi_fc_; }
+  // Whether a sample soon may close a segment, so that its DISTANCE should not wait: in motion mode
+  // from when the signal goes still until the segment closes or motion resumes
+  // (Segmenter::may_close_soon(), at least margin_s ahead of a close); always in the fixed and
+  // marks modes, whose windows close on any sample; never before the orientation calibration.
+  bool closing_soon() const;
 
  private:
   StreamPipeline(StreamId id, const StreamInfo& info, const PipelineConfig& config, IntrinsicCalibrator acc_cal,

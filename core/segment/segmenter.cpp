@@ -82,6 +82,7 @@ Segmenter::Segmenter(const SegmentationConfig& config, std::optional<double> ddi
   margin_n_ = samples_for(config.margin_s, fs);
   backtrack_n_ = std::max<std::size_t>(1, samples_for(kBacktrack, fs));
   guard_n_ = samples_for(kDetectionGuard, fs);
+  end_still_n_ = std::max<std::size_t>(1, margin_n_) + guard_n_;
   rest_before_n_ = samples_for(kRestBefore, fs);
   rest_after_n_ = samples_for(kRestAfter, fs);
   rest_block_n_ = std::max<std::size_t>(1, samples_for(kRestBlock, fs));
@@ -310,7 +311,7 @@ SegmentEvent Segmenter::push_motion(const MotionSample& s) {
         peak_speed_ = speed;
         peak_velocity_ = velocity_;
       }
-      if (still_run_ >= still_needed + guard_n_) {
+      if (still_run_ >= end_still_n_) {
         if (peak_speed_ < config_.min_speed) {
           in_segment_ = false;
           state_ = State::kIdle;

@@ -88,6 +88,14 @@ class Segmenter {
   // then has fewer context.after samples). Lets a caller do its per-length work (noise weights)
   // before the closing sample instead of on it. Empty otherwise.
   std::optional<SegmentShape> ending() const;
+  // motion mode: a segment may close soon. Its motion has ended (ending()), or the signal has been
+  // still for half of the margin_s + detection guard that end it (shorter still runs, between the
+  // steps of a walk, are common and mostly do not end the motion). A segment closes (other than as
+  // too_long or device_lost) only after this held for at least the other half. False in the other
+  // modes.
+  bool may_close_soon() const {
+    return state_ == State::kRestAfter || (state_ == State::kMotion && 2 * still_run_ >= end_still_n_);
+  }
   // Time of onset − margin of the segment that push() reported kOpened.
   double opened_at() const { return opened_at_; }
   // marks mode: a mark at device time t closes the running segment and opens the next.
@@ -149,6 +157,7 @@ class Segmenter {
   std::size_t margin_n_ = 0;
   std::size_t backtrack_n_ = 0;
   std::size_t guard_n_ = 0;        // kDetectionGuard in samples
+  std::size_t end_still_n_ = 1;    // still samples that end a motion: max(1, margin) + guard
   std::size_t rest_before_n_ = 0;  // most rest samples taken from before a segment
   std::size_t rest_after_n_ = 0;   // rest samples collected after a segment before it closes
   std::size_t rest_block_n_ = 1;   // the rest before is a whole number of these (when ≥ 1 block)

@@ -482,6 +482,7 @@ drivers::DeviceConfig read_device(TableReader r) {
       r.fail(n, "name", "must be 1–64 letters, digits, '-', '_' or '.' (got \"" + d.name + "\")");
   }
   r.number("rate_hz", d.rate_hz, Range{0.0, 10000.0});
+  r.number("read_pacing_ms", d.read_pacing_ms, Range{0.0, 100.0});
   if (const toml::node* n = r.strings("sensors", d.sensors)) {
     std::set<std::string> seen;
     for (const std::string& s : d.sensors) {

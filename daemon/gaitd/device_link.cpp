@@ -1,5 +1,9 @@
 #include "daemon/gaitd/device_link.hpp"
 
+#include <algorithm>
+#include <chrono>
+#include <thread>
+
 namespace gaitd::daemon {
 
 DeviceLink::DeviceLink(std::unique_ptr<drivers::Transport> inner, std::uint16_t device, const core::Clock& clock,
@@ -26,14 +30,30 @@ void DeviceLink::apply_pending() {
   }
 }
 
+void DeviceLink::set_pacing(std::int64_t interval_ns, std::function<bool()> hurry) {
+  pacing_ns_ = std::max<std::int64_t>(0, interval_ns);
+  hurry_ = std::move(hurry);
+  last_bytes_ns_ = 0;
+}
+
 Expected<std::size_t> DeviceLink::read(std::span<std::uint8_t> buffer, std::int64_t timeout_ns) {
+  if (pacing_ns_ > 0 && last_bytes_ns_ != 0 && !(hurry_ && hurry_())) {
+    // The bytes wait in the kernel's buffer meanwhile (a 512 Hz Shimmer3 sends ≈ 100 B in 8 ms).
+    const std::int64_t wait = std::min(last_bytes_ns_ + pacing_ns_ - clock_.now_ns(), timeout_ns);
+    if (wait > 0) {
+      std::this_thread::sleep_for(std::chrono::nanoseconds(wait));
+      timeout_ns -= wait;
+    }
+  }
   // Commands go in before the next chunk, on this (the reading) thread: that is the order the
   // capture records and the order a replay applies.
   if (has_pending_.load(std::memory_order_acquire)) apply_pending();
-  auto n = inner_->read(buffer, timeout_ns);
+  auto n = inner_->read(buffer, std::max<std::int64_t>(timeout_ns, 0));
   if (n && *n > 0) {
     bytes_in_ += *n;
-    if (tap_ != nullptr) tap_->bytes_in(device_, clock_.now_ns(), buffer.first(*n));
+    const std::int64_t now = clock_.now_ns();
+    last_bytes_ns_ = now;
+    if (tap_ != nullptr) tap_->bytes_in(device_, now, buffer.first(*n));
   }
   return n;
 }

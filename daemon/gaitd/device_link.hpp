@@ -3,6 +3,7 @@
 // written into the capture (when recording) and injects stream commands (marks, calibration
 // requests) at chunk boundaries — before the bytes of the next read reach the session — so a replay,
 // which feeds the same chunks and commands in the same order, reproduces them at the same sample.
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -51,6 +52,12 @@ class DeviceLink final : public drivers::Transport {
   void flush_input() override { inner_->flush_input(); }
   std::string describe() const override { return inner_->describe(); }
 
+  // Read pacing: after a read that brought bytes, the next read waits until `interval_ns` after it,
+  // so that a device's frames (one every 2 ms at 512 Hz) are read a few at a time instead of one
+  // wake-up each, unless hurry() says a closing sample may be near (a DISTANCE must not wait).
+  // 0 (the default) reads as soon as bytes arrive. Set and used on the reading thread.
+  void set_pacing(std::int64_t interval_ns, std::function<bool()> hurry);
+
   // Thread-safe: queue a command for the next chunk boundary.
   void post(PendingCommand command);
   std::uint64_t bytes_in() const { return bytes_in_; }
@@ -68,6 +75,9 @@ class DeviceLink final : public drivers::Transport {
   std::atomic<bool> has_pending_{false};
   std::uint64_t bytes_in_ = 0;
   std::uint64_t bytes_out_ = 0;
+  std::int64_t pacing_ns_ = 0;
+  std::function<bool()> hurry_;
+  std::int64_t last_bytes_ns_ = 0;  // when the last read that brought bytes returned
 };
 
 }  // namespace gaitd::daemon

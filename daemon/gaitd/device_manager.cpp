@@ -294,6 +294,12 @@ void DeviceManager::run(Device& device) {
       backoff = options_.backoff_initial_ns;
       if (tap_ != nullptr) tap_->link_streaming(device.index);
       set_state(DeviceState::kStreaming);
+      // Streaming: read a few frames per wake-up, except while one of this device's streams may
+      // be about to close a segment (the handshake above ran unpaced: it waits on replies).
+      link.set_pacing(static_cast<std::int64_t>(device.config.read_pacing_ms * 1e6), [&device] {
+        return std::any_of(device.local_inputs.begin(), device.local_inputs.end(),
+                           [](const core::StreamInput* in) { return in != nullptr && in->closing_soon(); });
+      });
       auto streamed = driver->stream(link, device.stop);
       if (device.stop.load()) driver->halt(link);
       if (!streamed) started = streamed.error();

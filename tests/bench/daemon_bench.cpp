@@ -1,5 +1,6 @@
 // daemon_bench --gaitd PATH [--watchers N] [--sample-watchers M] [--duration S] [--segments K]
-//              [--scenario walk] [--rate 512] [--warmup S] [--flush-ms MS] [--epoll] [--keep DIR]
+//              [--scenario walk] [--rate 512] [--warmup S] [--flush-ms MS] [--read-pacing-ms MS]
+//              [--epoll] [--keep DIR]
 // Measures a real gaitd process (issue 4 §7) against three emulated devices on ptys that this
 // program owns, so it knows when every device byte was written:
 //
@@ -422,6 +423,7 @@ struct Options {
   double rate = 512.0;
   double warmup_s = 5.0;
   double flush_ms = 0.0;
+  double read_pacing_ms = -1.0;  // < 0: gaitd's default
   bool epoll = false;
   std::string keep;
 };
@@ -462,15 +464,17 @@ int main(int argc, char** argv) {
       o.warmup_s = std::stod(value());
     else if (a == "--flush-ms")
       o.flush_ms = std::stod(value());
+    else if (a == "--read-pacing-ms")
+      o.read_pacing_ms = std::stod(value());
     else if (a == "--epoll")
       o.epoll = true;
     else if (a == "--keep")
       o.keep = value();
     else {
-      std::fprintf(
-          stderr,
-          "usage: daemon_bench --gaitd PATH [--watchers N] [--sample-watchers M] [--duration S] "
-          "[--segments K] [--scenario walk] [--rate 512] [--warmup S] [--flush-ms MS] [--epoll] [--keep DIR]\n");
+      std::fprintf(stderr,
+                   "usage: daemon_bench --gaitd PATH [--watchers N] [--sample-watchers M] [--duration S] "
+                   "[--segments K] [--scenario walk] [--rate 512] [--warmup S] [--flush-ms MS] [--read-pacing-ms MS] "
+                   "[--epoll] [--keep DIR]\n");
       return 2;
     }
   }
@@ -519,6 +523,7 @@ int main(int argc, char** argv) {
     toml += "[[device]]\ndriver = \"" + dev->driver + "\"\nport = \"" + dev->pty.slave_path +
             "\"\nrate_hz = " + std::to_string(static_cast<int>(o.rate)) + "\n";
     if (dev->driver == "xsens-mti") toml += "output = \"legacy\"\n";
+    if (o.read_pacing_ms >= 0.0) toml += "read_pacing_ms = " + std::to_string(o.read_pacing_ms) + "\n";
   }
   const std::string config_path = dir + "/gaitd.toml";
   std::ofstream(config_path) << toml;
@@ -747,10 +752,11 @@ int main(int argc, char** argv) {
 
   const double cpu_pct = 100.0 * (p1.cpu_s - p0.cpu_s) / window_s;
   std::printf(
-      "devices=%zu rate_hz=%g scenario=%s flush_ms=%g epoll=%d watchers=%d sample_watchers=%d startup_s=%.2f "
-      "window_s=%.1f\n",
-      devices.size(), o.rate, o.scenario.c_str(), o.flush_ms, o.epoll ? 1 : 0, o.watchers, o.sample_watchers, startup_s,
-      window_s);
+      "devices=%zu rate_hz=%g scenario=%s flush_ms=%g read_pacing_ms=%s epoll=%d watchers=%d sample_watchers=%d "
+      "startup_s=%.2f window_s=%.1f\n",
+      devices.size(), o.rate, o.scenario.c_str(), o.flush_ms,
+      o.read_pacing_ms < 0.0 ? "default" : std::to_string(o.read_pacing_ms).c_str(), o.epoll ? 1 : 0, o.watchers,
+      o.sample_watchers, startup_s, window_s);
   std::printf("gaitd_cpu_pct=%.3f gaitd_cpu_s=%.3f gaitd_vmrss_kb=%ld gaitd_vmhwm_kb=%ld gaitd_threads=%d\n", cpu_pct,
               p1.cpu_s - p0.cpu_s, p1.rss_kb, p1.hwm_kb, p1.threads);
   std::printf("gaitd_thread_cpu_pct");

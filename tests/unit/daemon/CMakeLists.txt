@@ -1,6 +1,7 @@
 # The service shell: configuration, command line, logging, sd_notify, server, gaitctl.
 gaitd_test(test_daemon_config SOURCES config_test.cpp socket_path_test.cpp cli_test.cpp port_resolver_test.cpp LIBS gaitd_daemon LABELS unit)
 gaitd_test(test_daemon_server SOURCES server_test.cpp LIBS gaitd_daemon LABELS unit concurrency)
+gaitd_test(test_daemon_device_link SOURCES device_link_test.cpp LIBS gaitd_daemon LABELS unit)
 # The real gaitd binary: socket activation, sd_notify, signals, exit codes.
 gaitd_test(test_gaitd_process SOURCES gaitd_process_test.cpp LIBS gaitd_daemon LABELS system)
 target_compile_definitions(test_gaitd_process PRIVATE GAITD_BINARY="$<TARGET_FILE:gaitd>")

@@ -327,6 +327,7 @@ driver = "shimmer3"
 port = "usb:0403:d38b:SH123"
 name = "shank.left"
 wr_range_g = 16
+read_pacing_ms = 0
 
 [[device]]
 driver = "shimmer3"
@@ -345,6 +346,7 @@ port = "emulate:paper:exp3,profile=ls"
   EXPECT_EQ(s.driver, "shimmer3");
   EXPECT_EQ(s.port, "usb:0403:d38b:SH123");
   EXPECT_DOUBLE_EQ(s.wr_range_g, 16.0);
+  EXPECT_DOUBLE_EQ(s.read_pacing_ms, 0.0);
   EXPECT_EQ(s.output, "auto");
   const drivers::DeviceConfig& e = c.devices[2];
   EXPECT_EQ(e.port, "emulate:paper:exp3,profile=ls");
@@ -353,6 +355,7 @@ port = "emulate:paper:exp3,profile=ls"
   EXPECT_TRUE(e.sensors.empty());
   EXPECT_DOUBLE_EQ(e.wr_range_g, 8.0);
   EXPECT_EQ(e.baud, 0u);
+  EXPECT_DOUBLE_EQ(e.read_pacing_ms, 8.0);
   EXPECT_EQ(parse("[[device]]\ndriver = \"xsens-mti\"\n").devices[0].port, "auto");
 }
 
@@ -371,6 +374,8 @@ TEST(Config, DeviceRejectsBadValues) {
   EXPECT_THAT(error_of(head + "name = \"\"\n"), HasSubstr("device[0].name"));
   EXPECT_THAT(error_of(head + "rate_hz = -1\n"), HasSubstr("device[0].rate_hz"));
   EXPECT_THAT(error_of(head + "rate_hz = 20000\n"), HasSubstr("device[0].rate_hz"));
+  EXPECT_THAT(error_of(head + "read_pacing_ms = -1\n"), HasSubstr("device[0].read_pacing_ms"));
+  EXPECT_THAT(error_of(head + "read_pacing_ms = 500\n"), HasSubstr("device[0].read_pacing_ms"));
   EXPECT_THAT(error_of(head + "sensors = \"accel_ln\"\n"), HasSubstr("device[0].sensors: must be an array of strings"));
   EXPECT_THAT(error_of(head + "sensors = [\"accel_ln\", 2]\n"), HasSubstr("an element is an integer"));
   EXPECT_THAT(error_of(head + "sensors = [\"accel_ln\", \"accel_ln\"]\n"), HasSubstr("twice"));

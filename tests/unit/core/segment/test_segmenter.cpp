@@ -159,6 +159,7 @@ TEST(SegmenterChain, RestContextIsTheStillnessAroundTheSegment) {
 
 // ending(): from the sample after which the motion is over until the close, the shape the segment
 // closes with (the rest after it runs its full 0.1 s here); empty before and after that span.
+// may_close_soon() warns ahead of both.
 TEST(SegmenterChain, EndingAnnouncesTheClosingShape) {
   ChainOptions opt;
   opt.profile = "ls";
@@ -168,12 +169,20 @@ TEST(SegmenterChain, EndingAnnouncesTheClosingShape) {
   const test::Chain chain = run_chain(opt);
   Segmenter seg(SegmentationConfig{}, std::nullopt, chain.fs, chain.sigma);
   const auto after_n = static_cast<std::size_t>(std::llround(0.1 * chain.fs));
+  // may_close_soon() holds continuously for at least half of margin + guard before each close.
+  const auto warning = static_cast<std::size_t>(std::llround((SegmentationConfig{}.margin_s + 0.01) * chain.fs)) / 2;
   std::optional<SegmentShape> announced;
   std::size_t announced_at = 0;
+  std::size_t soon_since = 0;  // first sample of the current run of may_close_soon(); 0: none
   int closed = 0;
   for (std::size_t k = calib_samples(chain); k < chain.samples.size(); ++k) {
+    const bool soon_before = seg.may_close_soon();
     const SegmentEvent event = seg.push(chain.samples[k]);
     if (event == SegmentEvent::kClosed) {
+      EXPECT_TRUE(soon_before);
+      EXPECT_GE(k - soon_since, warning) << "segment " << closed + 1 << " closed without warning";
+      soon_since = 0;
+      EXPECT_FALSE(seg.may_close_soon());
       ++closed;
       const ClosedSegment& c = seg.closed();
       ASSERT_TRUE(announced) << "segment " << closed << " closed unannounced";
@@ -188,7 +197,14 @@ TEST(SegmenterChain, EndingAnnouncesTheClosingShape) {
       announced.reset();
       continue;
     }
+    if (!seg.may_close_soon())
+      soon_since = 0;
+    else if (soon_since == 0)
+      soon_since = k;
     const auto shape = seg.ending();
+    if (shape) {
+      EXPECT_TRUE(seg.may_close_soon());
+    }
     if (!shape) {
       EXPECT_FALSE(announced) << "an announced segment must close at once when its rest is cut short";
       continue;
