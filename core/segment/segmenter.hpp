@@ -90,11 +90,12 @@ class Segmenter {
   std::optional<SegmentShape> ending() const;
   // motion mode: a segment may close soon. Its motion has ended (ending()), or the signal has been
   // still for half of the margin_s + detection guard that end it (shorter still runs, between the
-  // steps of a walk, are common and mostly do not end the motion). A segment closes (other than as
-  // too_long or device_lost) only after this held for at least the other half. False in the other
-  // modes.
+  // steps of a walk, are common and mostly do not end the motion), or the segment is that many
+  // samples short of max_segment_s (too_long). A segment closes (other than as device_lost) only
+  // after this held for at least that many samples. False in the other modes.
   bool may_close_soon() const {
-    return state_ == State::kRestAfter || (state_ == State::kMotion && 2 * still_run_ >= end_still_n_);
+    if (state_ == State::kRestAfter) return true;
+    return state_ == State::kMotion && (2 * still_run_ >= end_still_n_ || count_ + end_still_n_ >= buffer_.size());
   }
   // Time of onset − margin of the segment that push() reported kOpened.
   double opened_at() const { return opened_at_; }

@@ -366,6 +366,7 @@ double percentile(std::vector<double> v, double p) {
 struct Closure {
   std::int64_t t_write_ns = 0;
   double t_end = 0.0;
+  bool at_shutdown = false;  // closed by the device-lost flush at the end, as gaitd does on SIGTERM
 };
 struct Replay final : drivers::SessionSink {
   core::PipelineConfig config;
@@ -373,6 +374,7 @@ struct Replay final : drivers::SessionSink {
   std::vector<std::string> names;
   std::map<std::pair<std::string, std::uint32_t>, Closure>* closures = nullptr;
   std::int64_t current_write_ns = 0;
+  bool flushing = false;
   std::uint64_t samples = 0;
   struct NullEvents final : core::EventSink {
     void emit(const core::PipelineEvent&) override {}
@@ -389,7 +391,7 @@ struct Replay final : drivers::SessionSink {
     names[index] = info.name;
     (*p)->set_segment_observer(
         [this, index](const core::SegmentResult& r, std::span<const core::Vec3>, const core::EstimatorParams&) {
-          (*closures)[{names[index], r.segment}] = {current_write_ns, r.t_end};
+          (*closures)[{names[index], r.segment}] = {current_write_ns, r.t_end, flushing};
           closed_now = true;
         });
     pipelines[index] = std::move(*p);
@@ -680,6 +682,15 @@ int main(int argc, char** argv) {
         session->on_bytes_out(bytes);
       }
     }
+    // gaitd stops first (SIGTERM) and closes the open segments as device_lost; one in the rest
+    // after its motion closes normally (docs/SEGMENTATION.md), so its DISTANCE has no device_lost
+    // flag. Flush the same way here, so such a segment is known as closed at shutdown.
+    replay.flushing = true;
+    core::StreamItem lost;
+    lost.is_command = true;
+    lost.command.kind = core::StreamCommand::Kind::kDeviceLost;
+    for (auto& p : replay.pipelines)
+      if (p) p->process(lost, replay.events);
     replay_samples += replay.samples;
     closing_us.insert(closing_us.end(), replay.closing_us.begin(), replay.closing_us.end());
   }
@@ -688,7 +699,8 @@ int main(int argc, char** argv) {
   std::vector<double> all_us, first_us, last_us;
   std::map<std::pair<std::string, std::uint32_t>, std::pair<double, double>> per_segment;  // min, max
   std::uint64_t unmatched = 0, t_end_mismatch = 0, distance_lines = 0, closed_at_shutdown = 0;
-  std::string unmatched_example, distance_example;
+  std::string unmatched_example, distance_example, slowest;
+  double slowest_us = 0.0;
   for (auto& w : watchers) {
     for (const auto& [t_read, line] : w->distance_lines) {
       ++distance_lines;
@@ -709,6 +721,10 @@ int main(int argc, char** argv) {
         if (unmatched_example.empty()) unmatched_example = line;
         continue;
       }
+      if (it->second.at_shutdown) {
+        ++closed_at_shutdown;
+        continue;
+      }
       if (distance_example.empty()) distance_example = line;
       if (std::abs(j.value("t_end", -1.0) - it->second.t_end) > 1e-9) {
         ++t_end_mismatch;
@@ -716,6 +732,11 @@ int main(int argc, char** argv) {
       }
       const double us = 1e-3 * static_cast<double>(t_read - it->second.t_write_ns);
       all_us.push_back(us);
+      if (us > slowest_us) {
+        slowest_us = us;
+        slowest = key.first + " segment " + std::to_string(key.second) + " samples " +
+                  std::to_string(j.value("samples", 0)) + " flags " + j["quality"]["flags"].dump();
+      }
       auto [seg, fresh] = per_segment.try_emplace(key, us, us);
       if (!fresh) {
         seg->second.first = std::min(seg->second.first, us);
@@ -779,6 +800,7 @@ int main(int argc, char** argv) {
                 " closed_at_shutdown=%" PRIu64 "\n",
                 distance_lines, per_segment.size(), unmatched, t_end_mismatch, closed_at_shutdown);
     if (!unmatched_example.empty()) std::printf("unmatched_example=%s\n", unmatched_example.c_str());
+    if (!slowest.empty()) std::printf("slowest_us=%.0f slowest=%s\n", slowest_us, slowest.c_str());
     if (!distance_example.empty()) std::printf("distance_example=%s\n", distance_example.c_str());
     auto row = [](const char* name, const std::vector<double>& v) {
       std::printf("latency_%s_us n=%zu p50=%.0f p90=%.0f p99=%.0f max=%.0f\n", name, v.size(), percentile(v, 50),

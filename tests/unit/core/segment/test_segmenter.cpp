@@ -303,6 +303,19 @@ TEST(SegmenterChain, TooLongAtMaxSegment) {
   EXPECT_EQ(run.closed[0].samples, 1025u);
   EXPECT_NEAR(run.closed[0].t_end - run.closed[0].t_start, 2.0, 1e-9);
   for (const auto& s : run.closed) EXPECT_LE(s.samples, seg.capacity());
+  // may_close_soon() warns ahead of a too_long close too (half of margin + guard ≥ 15 samples).
+  Segmenter again(config, std::nullopt, chain.fs, chain.sigma);
+  std::size_t soon = 0;
+  for (std::size_t k = calib_samples(chain); k < chain.samples.size(); ++k) {
+    const bool warned = again.may_close_soon();
+    const SegmentEvent event = again.push(chain.samples[k]);
+    if (event == SegmentEvent::kClosed && (again.closed().quality & kQualityTooLong) != 0) {
+      EXPECT_TRUE(warned);
+      EXPECT_GE(soon, 15u);
+      break;
+    }
+    soon = again.may_close_soon() ? soon + 1 : 0;
+  }
 }
 
 // Noise-level candidates (a single spike) are discarded, not published.
