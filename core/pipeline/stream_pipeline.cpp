@@ -17,6 +17,14 @@ int axis_index(Axis axis) {
   return static_cast<int>(axis);
 }
 
+// The published fields of a method's estimate; the distance is the configured axis's component.
+void take_estimate(MethodEstimate& out, const EstimateResult& est, int ax) {
+  out.present = true;
+  out.finite = est.finite;
+  out.vector = est.displacement;
+  out.distance = est.displacement[ax];
+}
+
 }  // namespace
 
 Expected<std::unique_ptr<StreamPipeline>> StreamPipeline::create(StreamId id, const StreamInfo& info,
@@ -336,10 +344,7 @@ void StreamPipeline::estimate_segment(const ClosedSegment& segment, SegmentResul
     out.method = method;
     if (!config_.methods.contains(method)) continue;
     if (const EarlyEstimate& e = early_[static_cast<std::size_t>(method)]; early && e.ready) {
-      out.present = true;
-      out.finite = e.estimate.finite;
-      out.vector = e.estimate.displacement;
-      out.distance = e.estimate.displacement[ax];
+      take_estimate(out, e.estimate, ax);
       out.noise = e.noise;
       continue;
     }
@@ -353,10 +358,7 @@ void StreamPipeline::estimate_segment(const ClosedSegment& segment, SegmentResul
     }
     auto est = estimate(method, segment.acc, params, workspace_);
     if (!est) continue;
-    out.present = true;
-    out.finite = est->finite;
-    out.vector = est->displacement;
-    out.distance = est->displacement[ax];
+    take_estimate(out, *est, ax);
     if (method == Method::kOfi) {
       out.ofi_fc = params.ofi_fc;
       out.ofi_blended = est->ofi_blended[static_cast<std::size_t>(ax)];
