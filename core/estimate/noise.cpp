@@ -166,11 +166,10 @@ Expected<void> check_length(std::size_t n, const EstimatorParams& params) {
 // What a weight vector is of: a method's displacement, or OFI's direct-branch end velocity.
 enum class Quantity : std::uint8_t { kDisplacement, kOfiEndVelocity };
 
-// The core of `quantity` (size n) after the argument checks; scratch: 2n.
-Expected<Levels> checked_core(Quantity quantity, Method method, std::size_t n, const EstimatorParams& params,
+// The core of `quantity` (size n); scratch: 2n. The callers have checked the arguments (validate,
+// check_length): method_weights() through full_weights(), the cache in lookup().
+Expected<Levels> compute_core(Quantity quantity, Method method, std::size_t n, const EstimatorParams& params,
                               bool blended, std::span<double> core, std::span<double> scratch) {
-  if (auto ok = detail::validate(method, n, params); !ok) return ok.error();
-  if (auto ok = check_length(n, params); !ok) return ok.error();
   RestPaddedFilter filter;
   if (method == Method::kOfi) {
     if (auto ok = detail::ensure_filter(filter, params.ofi_fc, params.fs); !ok) return ok.error();
@@ -193,7 +192,7 @@ Expected<void> full_weights(Quantity quantity, Method method, std::size_t n, con
   if (auto ok = check_length(n, params); !ok) return ok;
   if (auto ok = checked_output(c, n, params); !ok) return ok;
   std::vector<double> core(n), scratch(2 * n);
-  auto levels = checked_core(quantity, method, n, params, blended, core, scratch);
+  auto levels = compute_core(quantity, method, n, params, blended, core, scratch);
   if (!levels) return levels.error();
   compose(method, n, params, core, *levels, c);
   return {};
@@ -334,7 +333,7 @@ Expected<std::span<const double>> NoiseWeightCache::lookup(const Entry& key, con
     core.resize(n);
     if (scratch_.size() < 2 * n) scratch_.resize(2 * n);
     *found = key;
-    auto levels = checked_core(key.quantity, key.method, n, params, key.ofi_blended, core, scratch_);
+    auto levels = compute_core(key.quantity, key.method, n, params, key.ofi_blended, core, scratch_);
     found->core = std::move(core);
     if (!levels) {
       found->n = 0;  // never match a failed computation
