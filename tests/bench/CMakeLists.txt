@@ -18,3 +18,7 @@ add_executable(analyze_throughput analyze_throughput.cpp)
 target_link_libraries(analyze_throughput PRIVATE gaitd_warnings gaitd_offline gaitd_daemon)
 add_executable(daemon_bench daemon_bench.cpp)
 target_link_libraries(daemon_bench PRIVATE gaitd_warnings gaitd_daemon Threads::Threads)
+# The machine's own floor under daemon_bench's fan-out to many watchers: the kernel's sends and
+# wake-ups and the scheduler, with no gaitd (docs/PERFORMANCE.md).
+add_executable(fanout_floor fanout_floor.cpp)
+target_link_libraries(fanout_floor PRIVATE gaitd_warnings Threads::Threads)

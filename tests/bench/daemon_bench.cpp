@@ -50,16 +50,14 @@
 #include "daemon/gaitd/config.hpp"
 #include "drivers/registry.hpp"
 #include "drivers/transport/pty_transport.hpp"
+#include "tests/bench/latency_stats.hpp"
 
 namespace {
 
-using namespace gaitd;
+using gaitd::bench::mono_ns;
+using gaitd::bench::percentile;
 
-std::int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);  // what std::chrono::steady_clock (core::SteadyClock) reads
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using namespace gaitd;
 
 // One chunk of link traffic, in order: what the device wrote (to_host) or what gaitd wrote.
 struct Chunk {
@@ -350,15 +348,6 @@ std::map<std::string, double> thread_switches(pid_t pid) {
     out[name + "/" + entry.path().filename().string()] = n;
   }
   return out;
-}
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const double rank = p / 100.0 * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(rank));
-  const auto hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (v[hi] - v[lo]) * (rank - static_cast<double>(lo));
 }
 
 // Replays one device's link log through its Session and StreamPipelines: for every closed segment,

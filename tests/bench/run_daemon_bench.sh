@@ -11,7 +11,7 @@
 # daemon:  daemon_bench against a real gaitd: latency with 50 DISTANCE watchers (≥ 200 segments;
 #          a thread per watcher, then all on one epoll thread), CPU/RSS with 3 watchers over 40 s
 #          (devices writing each frame at its time, then in 4 ms chunks like a USB-serial bridge),
-#          fan-out to 200 SAMPLE watchers over 30 s.
+#          fan-out to 200 SAMPLE watchers over 30 s; fanout_floor, the same fan-out with no gaitd.
 # --quick: 2- and 6-minute captures, shorter daemon runs (a smoke run, not the documented numbers).
 # Prints each result with the load average at that moment (the machine is shared; say so).
 set -euo pipefail
@@ -36,12 +36,12 @@ done
 
 if [[ $do_build -eq 1 ]]; then
   (cd "$root" && cmake --preset release >/dev/null &&
-    cmake --build --preset release -j2 --target gaitd gaitctl capture_merge analyze_throughput daemon_bench)
+    cmake --build --preset release -j2 --target gaitd gaitctl capture_merge analyze_throughput daemon_bench fanout_floor)
 fi
 gaitd="$build/daemon/gaitd/gaitd"
 gaitctl="$build/daemon/gaitctl/gaitctl"
 bench="$build/tests/bench"
-for b in "$gaitd" "$gaitctl" "$bench/capture_merge" "$bench/analyze_throughput" "$bench/daemon_bench"; do
+for b in "$gaitd" "$gaitctl" "$bench/capture_merge" "$bench/analyze_throughput" "$bench/daemon_bench" "$bench/fanout_floor"; do
   [[ -x "$b" ]] || { echo "missing $b (build first)" >&2; exit 1; }
 done
 if [[ -z "$work" ]]; then
@@ -102,6 +102,13 @@ if [[ -z "$only" || "$only" == daemon ]]; then
   echo "== gaitd: latency, 3 devices x 512 Hz, 50 DISTANCE watchers (a thread each; then one epoll thread) =="
   run --watchers 50 --segments "$segs" --duration "$dur"
   run --watchers 50 --epoll --segments "$segs" --duration "$dur"
+  echo
+  echo "== the machine's floor under that fan-out: one thread writing a 1500-byte line to 50 (then 3) sockets, no gaitd =="
+  for args in "" "--epoll" "--clients 3"; do
+    echo "-- fanout_floor $args [load $(load)]"
+    # shellcheck disable=SC2086 # the arguments are meant to split
+    "$bench/fanout_floor" --rounds 300 $args
+  done
   echo
   echo "== gaitd: CPU and RSS, 3 devices x 512 Hz, 3 DISTANCE watchers, ${cpu_dur} s (per-frame writes; 4 ms chunks) =="
   run --watchers 3 --duration "$cpu_dur"
