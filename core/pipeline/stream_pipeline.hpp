@@ -62,7 +62,7 @@ class StreamPipeline {
   bool calibrated() const { return calibrated_; }
   std::optional<double> ofi_fc() const { return ofi_fc_; }
   // Whether a sample soon may close a segment, so that its DISTANCE should not wait: in motion mode
-  // from a while before a segment closes until it does (Segmenter::may_close_soon(), at least
+  // from a while before a segment can close until it does (Segmenter::may_close_soon(), at least
   // half of margin_s + 10 ms ahead of a close); always in the fixed and
   // marks modes, whose windows close on any sample; never before the orientation calibration.
   bool closing_soon() const;

@@ -156,6 +156,37 @@ void Segmenter::count_still(double dev) {
   previous_non_still_ = non_still;
 }
 
+std::size_t Segmenter::samples_to_end() const {
+  // The motion ends on a push that finds still_run_ ≥ end_still_n_ and the velocity within
+  // end_velocity_fraction of its peak or reversed against it. Until a non-still sample restarts the
+  // still run (which puts the end end_still_n_ samples away again), every sample pushed counts as
+  // still, so its d is within the onset threshold on every axis (count_still). The running mean
+  // that integrate() adds then stays within m = max(the window's |d| now, the onset threshold) on
+  // every axis, and one sample moves the velocity by at most √3·h·m: its norm, and its projection
+  // on the peak's direction, by at most as much. A new peak only moves either goal further away.
+  // m never grows, so this bound falls by at most one per sample.
+  const std::size_t still_left = still_run_ >= end_still_n_ ? 0 : end_still_n_ - still_run_;
+  if (!(peak_speed_ > 0.0)) return still_left;
+  const double to_slow = velocity_.norm() - config_.end_velocity_fraction * peak_speed_;
+  const double to_reverse = velocity_.dot(peak_velocity_) / peak_speed_;
+  const double gap = std::min(to_slow, to_reverse);
+  if (!(gap > 0.0)) return still_left;
+  double m = onset_threshold_;
+  for (const Vec3& d : smooth_) m = std::max(m, d.cwiseAbs().maxCoeff());
+  const double step = std::sqrt(3.0) * h_ * m;
+  if (!(step > 0.0)) return still_left;
+  const double samples = std::floor(gap / step);
+  if (!(samples < static_cast<double>(end_still_n_))) return end_still_n_;  // far: the exact count does not matter
+  return std::max(still_left, static_cast<std::size_t>(samples));
+}
+
+bool Segmenter::may_close_soon() const {
+  if (state_ == State::kRestAfter) return true;
+  if (state_ != State::kMotion) return false;
+  const std::size_t lead = end_still_n_ / 2;
+  return count_ + end_still_n_ >= buffer_.size() || samples_to_end() <= lead;
+}
+
 void Segmenter::remember(const MotionSample& s, std::size_t still_run) {
   if (history_.empty()) return;
   history_[history_head_] = HistorySample{s.t, s.acc, s.lost_before, s.saturated, still_run};

@@ -88,15 +88,13 @@ class Segmenter {
   // then has fewer context.after samples). Lets a caller do its per-length work (noise weights)
   // before the closing sample instead of on it. Empty otherwise.
   std::optional<SegmentShape> ending() const;
-  // motion mode: a segment may close soon. Its motion has ended (ending()), or the signal has been
-  // still for half of the margin_s + detection guard that end it (shorter still runs, between the
-  // steps of a walk, are common and mostly do not end the motion), or the segment is that many
-  // samples short of max_segment_s (too_long). A segment closes (other than as device_lost) only
-  // after this held for at least that many samples. False in the other modes.
-  bool may_close_soon() const {
-    if (state_ == State::kRestAfter) return true;
-    return state_ == State::kMotion && (2 * still_run_ >= end_still_n_ || count_ + end_still_n_ >= buffer_.size());
-  }
+  // motion mode: a segment may close soon, within half of the margin_s + detection guard that end
+  // a motion. Its motion has ended (ending()); or it is that many samples short of max_segment_s
+  // (too_long); or that many samples could end it: the still samples it still needs, and the
+  // samples the velocity needs, changing by at most what still samples can add, to come back near
+  // zero or reverse (samples_to_end()). A segment closes (other than as device_lost) only after
+  // this held for at least that many samples. False in the other modes.
+  bool may_close_soon() const;
   // Time of onset − margin of the segment that push() reported kOpened.
   double opened_at() const { return opened_at_; }
   // marks mode: a mark at device time t closes the running segment and opens the next.
@@ -138,6 +136,8 @@ class Segmenter {
   double deviation(const Vec3& acc) const;  // max_i |acc_i − rest_i|
   void track_rest(const Vec3& acc);
   void count_still(double dev);
+  // kMotion: a lower bound on the samples before the motion can end (see may_close_soon()).
+  std::size_t samples_to_end() const;
   void integrate(const Vec3& acc);
   void reset_velocity();
   void remember(const MotionSample& s, std::size_t still_run);

@@ -318,6 +318,92 @@ TEST(SegmenterChain, TooLongAtMaxSegment) {
   }
 }
 
+// may_close_soon() holds for at least half of margin + guard before every close, on every profile,
+// on a walk as well as on the paper's strokes (the daemon's device threads read every frame only
+// while it holds: docs/CONFIGURATION.md read_pacing_ms).
+TEST(SegmenterChain, MayCloseSoonWarnsAheadOfEveryClose) {
+  for (const char* profile : {"xs", "ls", "wr"}) {
+    for (const char* scenario : {"paper:exp2", "walk"}) {
+      SCOPED_TRACE(std::string(profile) + " " + scenario);
+      ChainOptions opt;
+      opt.profile = profile;
+      opt.scenario = scenario;
+      const test::Chain chain = run_chain(opt);
+      Segmenter seg(SegmentationConfig{}, std::nullopt, chain.fs, chain.sigma);
+      const auto warning =
+          static_cast<std::size_t>(std::llround((SegmentationConfig{}.margin_s + 0.01) * chain.fs)) / 2;
+      std::size_t soon = 0;  // consecutive samples after which may_close_soon() held
+      int closed = 0;
+      for (std::size_t k = calib_samples(chain); k < chain.samples.size(); ++k) {
+        const bool warned = seg.may_close_soon();
+        if (seg.push(chain.samples[k]) == SegmentEvent::kClosed) {
+          ++closed;
+          EXPECT_TRUE(warned) << "segment " << closed;
+          EXPECT_GE(soon, warning) << "segment " << closed;
+        }
+        soon = seg.may_close_soon() ? soon + 1 : 0;
+      }
+      EXPECT_GT(closed, 0);
+    }
+  }
+}
+
+// A still run does not by itself make a close near: while the velocity is far from coming back,
+// which still samples alone cannot change quickly, may_close_soon() stays false. (A coarse
+// accelerometer such as the LSM303 in its wide range reads much of a walk as still, with the
+// velocity still high: before this rule its streams were "closing soon" half of the time.) And
+// when still samples do bring the velocity back, slowly, the warning still comes in time, even
+// for a segment whose rest after is cut short at once by the next motion.
+TEST(Segmenter, NotClosingSoonWhileTheVelocityCannotComeBack) {
+  const double fs = 512, sigma = 0.01;  // still below 0.04 m/s², onset above 0.06 m/s²
+  const SegmentationConfig config;
+  const auto warning = static_cast<std::size_t>(std::llround((config.margin_s + 0.01) * fs)) / 2;
+  const auto at = [&](double t) { return static_cast<std::size_t>(std::llround(t * fs)); };
+  // 1: +0.5 m/s² for 0.2 s (0.1 m/s), coasting 3 s, −0.5 m/s² for 0.2 s. 2: the same push, then
+  // −0.03 m/s² (inside the still band) until the motion has ended (|v| down to a quarter of its
+  // peak after ≈ 2.5 s), and 2 samples later the next push, which cuts its rest after short.
+  std::vector<MotionSample> samples(at(10.5));
+  const auto set = [&](std::size_t from, std::size_t to, double acc) {
+    for (std::size_t k = from; k < to && k < samples.size(); ++k) samples[k].acc = Vec3(0, 0, acc);
+  };
+  for (std::size_t k = 0; k < samples.size(); ++k) samples[k].t = static_cast<double>(k) / fs;
+  set(at(1.0), at(1.2), 0.5);
+  set(at(4.2), at(4.4), -0.5);
+  set(at(5.5), at(5.7), 0.5);
+  set(at(5.7), at(9.5), -0.03);
+  std::size_t ended = 0;  // where the second segment's motion ends
+  {
+    Segmenter probe(config, std::nullopt, fs, sigma);
+    for (std::size_t k = 0; k < samples.size() && ended == 0; ++k) {
+      probe.push(samples[k]);
+      if (k > at(5.7) && probe.ending()) ended = k;
+    }
+  }
+  ASSERT_GT(ended, at(7.9));
+  ASSERT_LT(ended, at(8.5));
+  set(ended + 3, ended + 3 + at(0.2), 0.5);
+
+  Segmenter seg(config, std::nullopt, fs, sigma);
+  std::size_t soon = 0, soon_while_far = 0;
+  int closed = 0;
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    const bool warned = seg.may_close_soon();
+    if (seg.push(samples[k]) == SegmentEvent::kClosed) {
+      ++closed;
+      EXPECT_TRUE(warned) << "segment " << closed;
+      EXPECT_GE(soon, warning) << "segment " << closed;
+      if (closed == 2) {
+        EXPECT_EQ(k, ended + 3) << "the rest after the second segment is cut short";
+      }
+    }
+    soon = seg.may_close_soon() ? soon + 1 : 0;
+    const bool far = (k >= at(1.3) && k < at(4.2)) || (k >= at(5.8) && k < at(7.0));
+    if (far && seg.may_close_soon()) ++soon_while_far;
+  }
+  EXPECT_EQ(closed, 2);
+  EXPECT_EQ(soon_while_far, 0u);
+}
+
 // Noise-level candidates (a single spike) are discarded, not published.
 TEST(Segmenter, DiscardsCandidatesBelowMinSpeed) {
   const double fs = 512, sigma = 0.01;
