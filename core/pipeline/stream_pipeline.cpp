@@ -141,6 +141,11 @@ void StreamPipeline::process_sample(const RawSample& raw, EventSink& sink) {
           if (const auto shape = segmenter_->ending()) {
             prepare_segment(*shape);
             prepared_segment_ = segment_number_;
+          } else if (prepared_long_ != segment_number_) {
+            if (const auto longest = segmenter_->too_long_ahead()) {
+              prepare_segment(*longest);
+              prepared_long_ = segment_number_;
+            }
           }
         }
         break;
@@ -284,8 +289,10 @@ EstimatorParams StreamPipeline::segment_params(std::size_t rest_window, const Re
 // clients wait for, has less to do: the noise weights of every method (functions of the length),
 // OFI's closure weights and blend curve, and the whole estimate and noise of the methods that read
 // the samples alone. The same functions on the same inputs: the results are those of a close.
+// A segment about to reach max_segment_s (too_long) closes without its motion ending: its length
+// is known ahead, its samples only at the close, so then only the weights are prepared.
 void StreamPipeline::prepare_segment(const SegmentShape& shape) {
-  const std::size_t n = shape.acc.size();
+  const std::size_t n = shape.samples;
   EstimatorParams params = segment_params(shape.rest_window, shape.context);
   const Vec3 weights = orientation_.rotation.row(axis_index(config_.axis)).transpose();
   for (Method method : kAllMethods) {
@@ -294,7 +301,7 @@ void StreamPipeline::prepare_segment(const SegmentShape& shape) {
     if (!config_.methods.contains(method)) continue;
     if (method != Method::kOfi) {
       auto c = noise_cache_.weights(method, n, params, false);
-      if (reads_rest_context(method) || !c) continue;
+      if (reads_rest_context(method) || !c || shape.acc.empty()) continue;
       auto est = estimate(method, shape.acc, params, workspace_);
       if (!est) continue;
       early.estimate = *est;

@@ -96,7 +96,8 @@ class StreamPipeline {
 
   std::optional<Segmenter> segmenter_;
   std::uint32_t segment_number_ = 0;
-  std::uint32_t prepared_segment_ = 0;  // the last segment prepare_segment() ran for
+  std::uint32_t prepared_segment_ = 0;  // the last segment prepare_segment() ran for at ending()
+  std::uint32_t prepared_long_ = 0;     // the last segment it ran for at too_long_ahead()
   // prepare_segment()'s estimates of the methods that do not read the rest context.
   struct EarlyEstimate {
     bool ready = false;

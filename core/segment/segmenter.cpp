@@ -243,10 +243,23 @@ SegmentEvent Segmenter::close(std::uint32_t extra_quality) {
 std::optional<SegmentShape> Segmenter::ending() const {
   if (state_ != State::kRestAfter) return std::nullopt;
   SegmentShape shape;
+  shape.samples = count_;
   shape.acc = std::span<const Vec3>(buffer_.data(), count_);
   shape.rest_window = rest_window_for(count_);
   shape.context = context_;
   shape.context.after = rest_after_n_;
+  shape.context.after_mean = Vec3::Zero();
+  return shape;
+}
+
+std::optional<SegmentShape> Segmenter::too_long_ahead() const {
+  if (state_ != State::kMotion || count_ + end_still_n_ < buffer_.size()) return std::nullopt;
+  // What close(kQualityTooLong) will take: the full buffer, the context of the onset, no rest after.
+  SegmentShape shape;
+  shape.samples = buffer_.size();
+  shape.rest_window = rest_window_for(buffer_.size());
+  shape.context = context_;
+  shape.context.after = 0;
   shape.context.after_mean = Vec3::Zero();
   return shape;
 }

@@ -60,9 +60,11 @@ struct ClosedSegment {
   RestContext context;
 };
 
-// What a segment will be when it closes, known before its closing sample (Segmenter::ending()).
+// What a segment will be when it closes, known before its closing sample (Segmenter::ending(),
+// Segmenter::too_long_ahead()).
 struct SegmentShape {
-  std::span<const Vec3> acc;  // the segment's samples, final: valid until the next push()
+  std::size_t samples = 0;    // its length
+  std::span<const Vec3> acc;  // its samples if final (ending()), else empty; valid until the next push()
   std::size_t rest_window = 1;
   RestContext context;  // the counts, and the mean before; the mean after is not known yet
 };
@@ -88,6 +90,11 @@ class Segmenter {
   // then has fewer context.after samples). Lets a caller do its per-length work (noise weights)
   // before the closing sample instead of on it. Empty otherwise.
   std::optional<SegmentShape> ending() const;
+  // motion mode, from end_still_n_ samples before a segment would reach max_segment_s until it
+  // closes there (too_long) or its motion ends: the shape of a too_long close, whose length is
+  // known though its samples are not (acc empty). Lets a caller compute the noise weights of that
+  // length, the largest, before the close too. Empty otherwise.
+  std::optional<SegmentShape> too_long_ahead() const;
   // motion mode: a segment may close soon, within half of the margin_s + detection guard that end
   // a motion. Its motion has ended (ending()); or it is that many samples short of max_segment_s
   // (too_long); or that many samples could end it: the still samples it still needs, and the

@@ -134,6 +134,31 @@ TEST(StreamPipeline, ClosingSamplesFindTheirWeightsPrepared) {
   EXPECT_GE(lengths.size(), 8u) << "the test needs segments of new lengths";
 }
 
+TEST(StreamPipeline, TooLongClosesFindTheirWeightsPrepared) {
+  // A segment that runs to max_segment_s closes without its motion ending, so there is no ending()
+  // to prepare it at: its length is known ahead all the same (Segmenter::too_long_ahead()), and
+  // even the first such close, of a length never seen, computes (allocates) no noise weights.
+  auto profile = *sim::sensor_profile("ls:noise");
+  const auto samples = test::simulate_ln("paper:exp1", "ls:noise", 30.0, 5);  // 4 s strokes
+  PipelineConfig config;
+  config.ofi.fc = 0.1;
+  config.segmentation.max_segment_s = 2.0;
+  auto pipeline = std::move(*StreamPipeline::create(0, test::ln_stream_info(profile, "s"), config));
+  Preallocated sink;
+  std::size_t too_long = 0;
+  for (const auto& s : samples) {
+    const std::size_t results = sink.results.size();
+    const auto before = test::allocation_count();
+    pipeline->process_sample(s, sink);
+    const auto allocations = test::allocation_count() - before;
+    if (sink.results.size() == results || (sink.results.back().quality & kQualityTooLong) == 0) continue;
+    ++too_long;
+    EXPECT_EQ(allocations, 0u) << "too_long segment " << sink.results.back().segment << " of "
+                               << sink.results.back().samples << " samples";
+  }
+  EXPECT_GE(too_long, 2u);
+}
+
 TEST(StreamPipeline, ResultsAreTheEstimatorsOnTheClosedSegment) {
   // Bit for bit what estimate(), method_weights() and predicted_noise_rotated() give on the
   // segment's samples and parameters: whether a value was computed on the close or ahead of it

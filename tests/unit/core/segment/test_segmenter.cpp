@@ -304,18 +304,37 @@ TEST(SegmenterChain, TooLongAtMaxSegment) {
   EXPECT_NEAR(run.closed[0].t_end - run.closed[0].t_start, 2.0, 1e-9);
   for (const auto& s : run.closed) EXPECT_LE(s.samples, seg.capacity());
   // may_close_soon() warns ahead of a too_long close too (half of margin + guard ≥ 15 samples).
+  // And too_long_ahead() gives the shape of that close as long ahead: its length, rest window and
+  // rest context.
   Segmenter again(config, std::nullopt, chain.fs, chain.sigma);
-  std::size_t soon = 0;
-  for (std::size_t k = calib_samples(chain); k < chain.samples.size(); ++k) {
+  std::size_t soon = 0, ahead = 0;
+  std::optional<SegmentShape> shape;
+  bool closed = false;
+  for (std::size_t k = calib_samples(chain); k < chain.samples.size() && !closed; ++k) {
     const bool warned = again.may_close_soon();
     const SegmentEvent event = again.push(chain.samples[k]);
     if (event == SegmentEvent::kClosed && (again.closed().quality & kQualityTooLong) != 0) {
+      closed = true;
       EXPECT_TRUE(warned);
       EXPECT_GE(soon, 15u);
-      break;
+      EXPECT_GE(ahead, 15u);
+      ASSERT_TRUE(shape);
+      const ClosedSegment& c = again.closed();
+      EXPECT_EQ(shape->samples, c.acc.size());
+      EXPECT_TRUE(shape->acc.empty());
+      EXPECT_EQ(shape->rest_window, c.rest_window);
+      EXPECT_EQ(shape->context.before, c.context.before);
+      EXPECT_EQ(shape->context.before_mean, c.context.before_mean);
+      EXPECT_EQ(shape->context.after, c.context.after);
+      EXPECT_FALSE(again.too_long_ahead());
     }
     soon = again.may_close_soon() ? soon + 1 : 0;
+    if (const auto s = again.too_long_ahead()) {
+      if (!shape) shape = s;
+      ++ahead;
+    }
   }
+  EXPECT_TRUE(closed);
 }
 
 // may_close_soon() holds for at least half of margin + guard before every close, on every profile,
