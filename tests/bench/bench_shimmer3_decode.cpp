@@ -2,6 +2,7 @@
 // layout decode, timestamp unwrap, RawSample emission) on one core. Results: docs/PERFORMANCE.md
 // ("Shimmer3 decode"). Run: build/release/tests/bench/bench_shimmer3_decode
 #include <benchmark/benchmark.h>
+
 #include <cstdint>
 #include <vector>
 
@@ -75,8 +76,7 @@ std::vector<std::uint8_t> stream(std::size_t packets, int ts_bytes, bool gyro, i
   return out;
 }
 
-void run(benchmark::State& state, Shimmer3Session& session, CountingSink& sink,
-         const std::vector<std::uint8_t>& bytes) {
+void run(benchmark::State& state, Shimmer3Session& session, CountingSink& sink, const std::vector<std::uint8_t>& bytes) {
   constexpr std::size_t kRead = 4096;  // what one read() of a busy rfcomm/pty returns at most
   const std::uint64_t before = sink.samples;
   for (auto _ : state) {

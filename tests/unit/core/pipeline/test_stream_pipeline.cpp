@@ -38,6 +38,20 @@ struct Preallocated final : EventSink {
       ++others;
   }
 };
+
+// Runs every sample through `pipeline` and calls on_close(result, allocations) for each sample
+// that closed a segment, with the heap allocations that sample's processing made.
+template <typename OnClose>
+void for_each_close(StreamPipeline& pipeline, const std::vector<RawSample>& samples, Preallocated& sink,
+                    OnClose on_close) {
+  for (const auto& s : samples) {
+    const std::size_t results = sink.results.size();
+    const auto before = test::allocation_count();
+    pipeline.process_sample(s, sink);
+    const auto allocations = test::allocation_count() - before;
+    if (sink.results.size() != results) on_close(sink.results.back(), allocations);
+  }
+}
 }  // namespace
 
 TEST(StreamPipeline, CalibratesThenPublishesOneDistancePerStroke) {
@@ -119,17 +133,11 @@ TEST(StreamPipeline, ClosingSamplesFindTheirWeightsPrepared) {
   Preallocated sink;
   std::set<std::uint32_t> lengths;
   std::size_t closes = 0;
-  for (const auto& s : samples) {
-    const std::size_t results = sink.results.size();
-    const auto before = test::allocation_count();
-    pipeline->process_sample(s, sink);
-    const auto allocations = test::allocation_count() - before;
-    if (sink.results.size() == results) continue;
+  for_each_close(*pipeline, samples, sink, [&](const SegmentResult& r, std::uint64_t allocations) {
     ++closes;
-    lengths.insert(sink.results.back().samples);
-    EXPECT_EQ(allocations, 0u) << "segment " << sink.results.back().segment << " of " << sink.results.back().samples
-                               << " samples";
-  }
+    lengths.insert(r.samples);
+    EXPECT_EQ(allocations, 0u) << "segment " << r.segment << " of " << r.samples << " samples";
+  });
   EXPECT_GE(closes, 8u);
   EXPECT_GE(lengths.size(), 8u) << "the test needs segments of new lengths";
 }
@@ -146,16 +154,11 @@ TEST(StreamPipeline, TooLongClosesFindTheirWeightsPrepared) {
   auto pipeline = std::move(*StreamPipeline::create(0, test::ln_stream_info(profile, "s"), config));
   Preallocated sink;
   std::size_t too_long = 0;
-  for (const auto& s : samples) {
-    const std::size_t results = sink.results.size();
-    const auto before = test::allocation_count();
-    pipeline->process_sample(s, sink);
-    const auto allocations = test::allocation_count() - before;
-    if (sink.results.size() == results || (sink.results.back().quality & kQualityTooLong) == 0) continue;
+  for_each_close(*pipeline, samples, sink, [&](const SegmentResult& r, std::uint64_t allocations) {
+    if ((r.quality & kQualityTooLong) == 0) return;
     ++too_long;
-    EXPECT_EQ(allocations, 0u) << "too_long segment " << sink.results.back().segment << " of "
-                               << sink.results.back().samples << " samples";
-  }
+    EXPECT_EQ(allocations, 0u) << "too_long segment " << r.segment << " of " << r.samples << " samples";
+  });
   EXPECT_GE(too_long, 2u);
 }
 
