@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "core/clock.hpp"
+#include "core/expected.hpp"
 #include "drivers/device_config.hpp"
 #include "drivers/driver.hpp"
 #include "drivers/emulator.hpp"
@@ -19,7 +20,11 @@ struct DriverFactory {
   std::string_view name;  // "xsens-mti", "shimmer3"
   std::unique_ptr<Session> (*make_session)(SessionSink& sink, const SessionOptions& options);
   std::unique_ptr<Driver> (*make_driver)(const DeviceConfig& config, SessionSink& sink, const core::Clock& clock);
-  std::unique_ptr<Emulator> (*make_emulator)(const EmulatorConfig& config);
+  // The error names what the family has no emulator for (model, scenario, rate).
+  Expected<std::unique_ptr<Emulator>> (*make_emulator)(const EmulatorConfig& config);
+  // What is wrong with a device's configuration for this family, found before any port is opened,
+  // as kInvalidArgument "key: why" (key: a DeviceConfig field, as [[device]] spells it).
+  Expected<void> (*check_config)(const DeviceConfig& config);
   // True if a USB device with this VID:PID is one of ours (auto-detection, udev rules).
   bool (*claims_usb)(std::uint16_t vid, std::uint16_t pid);
   // True if the family streams over Bluetooth SPP: auto-detection then probes rfcomm ports too.

@@ -152,7 +152,7 @@ int gaitd_main(int argc, const char* const* argv) {
     std::fprintf(stderr, "gaitd: %s\n", e.what());
     return 2;
   } catch (const ConfigFileError& e) {
-    std::fprintf(stderr, "gaitd: --config: %s\n", e.what());
+    std::fprintf(stderr, "gaitd: %s\n", e.what());
     return 3;
   }
   if (options.replay) {

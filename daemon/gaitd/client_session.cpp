@@ -1,6 +1,7 @@
 #include "daemon/gaitd/client_session.hpp"
 
 #include <chrono>
+#include <fmt/format.h>
 #include <sys/socket.h>
 
 #include "daemon/gaitd/logging.hpp"
@@ -200,7 +201,7 @@ void ClientSession::enter_congestion() {
   stuck_timer_.async_wait([self = shared_from_this(), generation](const boost::system::error_code& ec) {
     if (ec || generation != self->stuck_generation_ || !self->congested_ || self->state_ == State::kClosed) return;
     self->close(CloseReason::kStuck,
-                "send queue congested for more than " + std::to_string(self->config_.stuck_timeout_s) + " s");
+                fmt::format("send queue congested for more than {:g} s", self->config_.stuck_timeout_s));
   });
 }
 
@@ -346,9 +347,9 @@ void ClientSession::arm_request_timer() {
     if (ec || generation != self->request_timer_generation_ || self->state_ != State::kOpen) return;
     self->request_timer_armed_ = false;
     ++self->errors_;
-    self->finish(proto::encode_error(proto::ErrorCode::kFailed, "request line not finished within " +
-                                                                    std::to_string(self->config_.request_timeout_s) +
-                                                                    " s; closing the connection"),
+    self->finish(proto::encode_error(proto::ErrorCode::kFailed,
+                                     fmt::format("request line not finished within {:g} s; closing the connection",
+                                                 self->config_.request_timeout_s)),
                  1.0, CloseReason::kTimeout);
   });
 }

@@ -14,6 +14,9 @@
 #include <toml++/toml.h>
 #include <utility>
 
+#include "daemon/gaitd/device_manager.hpp"
+#include "drivers/registry.hpp"
+
 namespace gaitd::daemon {
 namespace {
 
@@ -101,6 +104,8 @@ class TableReader {
     s << ": ";
     return s.str();
   }
+
+  bool written(std::string_view key) const { return table_.contains(key); }
 
   const toml::node* take(std::string_view key) {
     known_.emplace_back(key);
@@ -244,7 +249,11 @@ std::string format_double(double v) {
 }
 
 void read_server(TableReader r, ServerConfig& s) {
-  r.string("socket", s.socket);
+  if (const toml::node* n = r.string("socket", s.socket)) {
+    // Relative to what? gaitd's working directory is not something a unit file or a user sees.
+    if (!s.socket.empty() && s.socket.front() != '/')
+      r.fail(n, "socket", "must be an absolute path (got \"" + s.socket + "\")");
+  }
   if (const toml::node* n = r.take("socket_mode")) {
     // TOML has octal integers (0o660); a quoted "0660" is accepted too because that is how
     // chmod and systemd's SocketMode= spell it.
@@ -339,14 +348,27 @@ void read_segmentation(TableReader r, core::SegmentationConfig& s) {
   r.number("end_velocity_fraction", s.end_velocity_fraction, Range{0.0, 1.0, true, true});
   r.number("min_speed", s.min_speed, Range{0.0, 10.0});
   r.number("rest_sigma", s.rest_sigma, Range{0.0, 1000.0, true});
-  if (s.window_s > s.max_segment_s)
-    r.fail(r.take("window_s"), "window_s", "must not exceed max_segment_s (" + format_double(s.max_segment_s) + " s)");
-  if (2.0 * s.margin_s >= s.max_segment_s)
-    r.fail(r.take("margin_s"), "margin_s",
-           "twice the margin must be shorter than max_segment_s (" + format_double(s.max_segment_s) + " s)");
-  if (s.still_sigma > s.onset_sigma)
-    r.fail(r.take("still_sigma"), "still_sigma",
-           "must not exceed onset_sigma (" + format_double(s.onset_sigma) + "): still would never end motion");
+  // A rule between two keys blames the one the file sets (the first if it sets both).
+  if (s.window_s > s.max_segment_s) {
+    if (r.written("window_s") || !r.written("max_segment_s"))
+      r.fail(r.take("window_s"), "window_s",
+             "must not exceed max_segment_s (" + format_double(s.max_segment_s) + " s)");
+    r.fail(r.take("max_segment_s"), "max_segment_s", "must be at least window_s (" + format_double(s.window_s) + " s)");
+  }
+  if (2.0 * s.margin_s >= s.max_segment_s) {
+    if (r.written("margin_s") || !r.written("max_segment_s"))
+      r.fail(r.take("margin_s"), "margin_s",
+             "twice the margin must be shorter than max_segment_s (" + format_double(s.max_segment_s) + " s)");
+    r.fail(r.take("max_segment_s"), "max_segment_s",
+           "must be longer than twice margin_s (" + format_double(s.margin_s) + " s)");
+  }
+  if (s.still_sigma > s.onset_sigma) {
+    if (r.written("still_sigma") || !r.written("onset_sigma"))
+      r.fail(r.take("still_sigma"), "still_sigma",
+             "must not exceed onset_sigma (" + format_double(s.onset_sigma) + "): still would never end motion");
+    r.fail(r.take("onset_sigma"), "onset_sigma",
+           "must be at least still_sigma (" + format_double(s.still_sigma) + "): still would never end motion");
+  }
   r.finish();
 }
 
@@ -359,8 +381,11 @@ void read_ofi(TableReader r, core::OfiConfig& o) {
   r.number("close", o.close, Range{0.0, 1.0, true});
   r.number("beta", o.beta, Range{0.0, 10.0, true});
   r.number("cap_factor", o.cap_factor, Range{0.0, 10.0, true});
-  if (!(o.fc_min < o.fc_max))
-    r.fail(r.take("fc_max"), "fc_max", "must be greater than fc_min (" + format_double(o.fc_min) + " Hz)");
+  if (!(o.fc_min < o.fc_max)) {
+    if (r.written("fc_max") || !r.written("fc_min"))
+      r.fail(r.take("fc_max"), "fc_max", "must be greater than fc_min (" + format_double(o.fc_min) + " Hz)");
+    r.fail(r.take("fc_min"), "fc_min", "must be less than fc_max (" + format_double(o.fc_max) + " Hz)");
+  }
   r.finish();
 }
 
@@ -368,11 +393,15 @@ void read_pipeline(TableReader r, core::PipelineConfig& p) {
   if (const toml::node* n = r.take("methods")) {
     // "all" or a list of names; a string list is the common case, "all" the default.
     core::MethodSet set;
+    bool all = false;
     auto add = [&](const toml::node* at, const std::string& name) {
       if (name == "all") {
+        if (!set.empty()) r.fail(at, "methods", "\"all\" already includes every method: list it alone");
         for (core::Method m : core::kAllMethods) set.insert(m);
+        all = true;
         return;
       }
+      if (all) r.fail(at, "methods", "\"all\" already includes \"" + name + "\": list it alone");
       const auto m = core::parse_method(name);
       if (!m) {
         std::array<std::string_view, core::kMethodCount + 1> names;
@@ -473,8 +502,9 @@ drivers::DeviceConfig read_device(TableReader r) {
     r.fail(driver_node, "driver", "must be one of " + join(kKnownDrivers) + " (got \"" + d.driver + "\")");
   const bool shimmer = d.driver == "shimmer3";
 
-  if (const toml::node* n = r.string("port", d.port)) {
-    if (std::string problem = port_problem(d.port); !problem.empty()) r.fail(n, "port", problem);
+  const toml::node* port_node = r.string("port", d.port);
+  if (port_node != nullptr) {
+    if (std::string problem = port_problem(d.port); !problem.empty()) r.fail(port_node, "port", problem);
   }
   if (const toml::node* n = r.string("name", d.name)) {
     // The name becomes the device part of stream names ("<device>/<sensor>") and of globs.
@@ -512,6 +542,20 @@ drivers::DeviceConfig read_device(TableReader r) {
     if (v != "auto" && v != "mtdata2" && v != "legacy")
       r.fail(n, "output", "must be one of auto, mtdata2, legacy (got \"" + v + "\")");
     d.output = v;
+  }
+  // What only the family knows (the rates its devices run at, its sensor names) and, for an
+  // emulate: port, the emulator itself are checked here too: a device thread would only retry.
+  if (const drivers::DriverFactory* factory = drivers::find_driver(d.driver)) {
+    if (auto checked = factory->check_config(d); !checked) {
+      const std::string& why = checked.error().message;  // "key: why" (registry.hpp)
+      const std::size_t colon = why.find(": ");
+      const std::string key = colon == std::string::npos ? "driver" : why.substr(0, colon);
+      r.fail(r.take(key), key, colon == std::string::npos ? why : why.substr(colon + 2));
+    }
+    if (d.port.rfind("emulate:", 0) == 0) {
+      if (auto emulator = make_emulator(*factory, d.port); !emulator)
+        r.fail(port_node, "port", emulator.error().message);
+    }
   }
   r.finish();
   return d;
@@ -588,6 +632,13 @@ DaemonConfig load_config_file(const std::filesystem::path& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw ConfigFileError(path.string() + ": is a directory, not a configuration file");
+  // A FIFO or a device would block the start-up or never end; a real configuration is a few kB.
+  const auto status = std::filesystem::status(path, ec);
+  if (!ec && std::filesystem::exists(status) && !std::filesystem::is_regular_file(status))
+    throw ConfigFileError(path.string() + ": not a regular file");
+  if (const auto size = std::filesystem::file_size(path, ec); !ec && size > kMaxConfigBytes)
+    throw ConfigFileError(path.string() + ": " + std::to_string(size) + " bytes: larger than the " +
+                          std::to_string(kMaxConfigBytes >> 20) + " MiB a configuration file may have");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigFileError(path.string() + ": cannot read configuration: " + std::strerror(errno));
   std::ostringstream text;

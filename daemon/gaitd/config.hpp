@@ -20,6 +20,7 @@
 namespace gaitd::daemon {
 
 inline constexpr const char* kDefaultConfigPath = "/etc/gaitd/gaitd.toml";
+inline constexpr std::uintmax_t kMaxConfigBytes = std::uintmax_t{1} << 20;  // larger is not a configuration
 
 // A bad key or value (exit code 2). The message already names the file, line and key.
 class ConfigError : public std::runtime_error {

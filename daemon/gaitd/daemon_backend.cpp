@@ -192,6 +192,12 @@ void DaemonBackend::on_stream_added(core::StreamId id, const core::StreamInfo& i
     }
     streams_[id] = info.name;
     rates_[id] = info.accel.rate_hz;
+    proto::StreamDescription& d = descriptions_[info.name];
+    d.name = info.name;
+    d.sensor = info.accel.model;
+    d.rate_hz = info.accel.rate_hz;
+    d.range = info.accel.range;
+    d.factory_calibration = info.accel_cal.from_device;
   }
   if (sample_output_.load() && engine_) engine_->set_sample_decimation(id, 1);
 }
@@ -238,12 +244,17 @@ proto::DeviceState DaemonBackend::device_state(const DeviceStatus& s) const {
   d.product = s.info.product;
   d.firmware = s.info.firmware;
   d.hardware = s.info.hardware;
-  d.message = s.state == DeviceState::kStreaming ? std::string() : s.last_error;
+  const bool failed =
+      s.state == DeviceState::kLost || s.state == DeviceState::kReconnecting || s.state == DeviceState::kStopped;
+  if (failed) d.message = s.last_error;
+  if (s.state == DeviceState::kReconnecting) d.retry_in = static_cast<double>(s.retry_in_ns) * 1e-9;
   d.reconnects = s.connects > 0 ? static_cast<std::uint32_t>(s.connects - 1) : 0;
+  std::lock_guard lock(mutex_);
   for (const std::string& name : s.streams) {
+    auto it = descriptions_.find(name);
     proto::StreamDescription stream;
     stream.name = name;
-    d.streams.push_back(stream);
+    d.streams.push_back(it != descriptions_.end() ? it->second : stream);
   }
   return d;
 }
@@ -279,6 +290,39 @@ void DaemonBackend::on_segment(core::StreamId id, const core::SegmentResult& r, 
   pending_profiles_[id] = std::move(data);
 }
 
+std::optional<std::string> DaemonBackend::calibration_running(const DeviceManager::StreamFilter& select,
+                                                              bool ofi) const {
+  std::lock_guard lock(mutex_);
+  for (const auto& [name, kind] : calibrating_)
+    if (kind == ofi && select(name)) return name;
+  return std::nullopt;
+}
+
+void DaemonBackend::calibration_started(const std::vector<std::string>& streams, bool ofi) {
+  std::lock_guard lock(mutex_);
+  for (const std::string& name : streams) {
+    // An OFI request also restarts the orientation window (StreamPipeline::process_command). With
+    // `ofi.fc` fixed, or OFI not among the methods, no OFI search runs: no result would end it.
+    calibrating_.emplace(name, false);
+    if (ofi && !config_.pipeline.ofi.fc && config_.pipeline.methods.contains(core::Method::kOfi))
+      calibrating_.emplace(name, true);
+  }
+}
+
+std::optional<DeviceStatus> DaemonBackend::calibration_done(const std::string& stream, bool ofi, bool ok) {
+  // A refusal (not at rest) is retried by the stream until it succeeds: still running.
+  if (!ok) return std::nullopt;
+  std::lock_guard lock(mutex_);
+  calibrating_.erase({stream, ofi});
+  if (ofi) return std::nullopt;
+  auto it = descriptions_.find(stream);
+  if (it == descriptions_.end() || it->second.calibrated) return std::nullopt;
+  it->second.calibrated = true;
+  for (const auto& [index, status] : device_states_)
+    if (std::find(status.streams.begin(), status.streams.end(), stream) != status.streams.end()) return status;
+  return std::nullopt;
+}
+
 void DaemonBackend::drain_events() {
   if (sink_ == nullptr) return;
   core::PipelineEvent event;
@@ -301,20 +345,26 @@ void DaemonBackend::drain_events() {
                 if (profile) profile->event = e;
               }
             }
+            const proto::WallTime time = now();
+            if (profile) profile->time = time;  // the same `time` with or without a profile
             sink_->publish(Event{proto::ServerClass::kSegment,
                                  name,
-                                 proto::encode_segment(e, name, nullptr, 0, now()),
+                                 proto::encode_segment(e, name, nullptr, 0, time),
                                  std::move(profile),
                                  {}});
           } else if constexpr (std::is_same_v<T, core::CalibrationResult>) {
             const std::string name = stream_name(e.stream);
+            const bool ofi = e.kind == core::CalibrationKind::kOfi;
             sink_->publish(Event{proto::ServerClass::kCalibration,
                                  name,
                                  proto::encode_calibration(e, name, now()),
                                  nullptr,
                                  {},
-                                 e.kind == core::CalibrationKind::kOfi,
+                                 ofi,
                                  e.ok});
+            if (auto changed = calibration_done(name, ofi, e.ok))
+              sink_->publish(Event{
+                  proto::ServerClass::kDevice, "", proto::encode_device(device_state(*changed), now()), nullptr, {}});
           } else if constexpr (std::is_same_v<T, core::SampleEvent>) {
             const std::string name = stream_name(e.stream);
             sink_->publish(Event{proto::ServerClass::kSample, name, proto::encode_sample(e.sample, name), nullptr, {}});
@@ -350,8 +400,18 @@ std::string DaemonBackend::handle(const proto::Request& request) {
         } else if constexpr (std::is_same_v<T, proto::CalibrateRequest>) {
           if (!devices_)
             return error_reply(proto::ErrorCode::kFailed, "a replay takes its calibrations from the capture", request);
-          auto reached = devices_->calibrate([&](std::string_view s) { return body.streams.matches(s); }, body.ofi);
+          const auto selected = [&](std::string_view s) { return body.streams.matches(s); };
+          // A second request would silently restart the first one's window: refuse it instead.
+          // The lock is held over the post so that two clients cannot both start one.
+          std::lock_guard lock(calibrate_mutex_);
+          if (auto running = calibration_running(selected, body.ofi))
+            return error_reply(
+                proto::ErrorCode::kBusy,
+                std::string(body.ofi ? "an OFI" : "an orientation") + " calibration is already running on " + *running,
+                request);
+          auto reached = devices_->calibrate(selected, body.ofi);
           if (reached.empty()) return error_reply(proto::ErrorCode::kNoStream, "no streaming stream matches", request);
+          calibration_started(reached, body.ofi);
           return proto::encode_calibrate(proto::CalibrateInfo{body.ofi, reached}, request.id);
         } else if constexpr (std::is_same_v<T, proto::RecordRequest>) {
           if (!recorder_) return error_reply(proto::ErrorCode::kFailed, "a replay does not record", request);

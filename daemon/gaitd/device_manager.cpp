@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "daemon/gaitd/logging.hpp"
 #include "daemon/gaitd/port_resolver.hpp"
 #include "daemon/offline/session_host.hpp"
 #include "drivers/transport/port_enumeration.hpp"
@@ -88,6 +89,15 @@ Expected<drivers::EmulatorConfig> parse_emulated_port(const std::string& port) {
   return config;
 }
 
+Expected<std::unique_ptr<drivers::Emulator>> make_emulator(const drivers::DriverFactory& factory,
+                                                           const std::string& port) {
+  auto config = parse_emulated_port(port);
+  if (!config) return config.error();
+  auto emulator = factory.make_emulator(*config);
+  if (!emulator) return make_error(emulator.error().code, "port '" + port + "': " + emulator.error().message);
+  return emulator;
+}
+
 struct DeviceManager::Device final : drivers::SessionSink {
   DeviceManager* manager = nullptr;
   drivers::DeviceConfig config;
@@ -128,12 +138,15 @@ struct DeviceManager::Device final : drivers::SessionSink {
         return;
       }
       input = *added;
+      DeviceStatus copy;
       {
         std::lock_guard lock(mutex);
         inputs_by_name[info.name] = input;
         status.streams.push_back(info.name);
+        copy = status;
       }
       manager->observer_.on_stream_added(input->id(), info);
+      manager->observer_.on_device_status(copy);  // DEVICE watchers learn of the new stream
     }
     if (local_inputs.size() <= local) local_inputs.resize(local + 1, nullptr);
     local_inputs[local] = input;
@@ -208,13 +221,31 @@ Expected<std::unique_ptr<drivers::Transport>> open_path(const std::string& path,
 }  // namespace
 
 void DeviceManager::run(Device& device) {
-  const auto set_state = [&](DeviceState state, const std::string& error = {}) {
+  const auto log = component_logger(device.config.driver == "xsens-mti" ? "xsens" : device.config.driver);
+  std::string logged_error;
+  const auto set_state = [&](DeviceState state, const std::string& error = {}, std::int64_t retry_in_ns = 0) {
     DeviceStatus copy;
     {
       std::lock_guard lock(device.mutex);
       device.status.state = state;
       if (!error.empty()) device.status.last_error = error;
+      device.status.retry_in_ns = retry_in_ns;
       copy = device.status;
+    }
+    // Every change is in the log too: a device that cannot start must not be visible only to
+    // clients. A retry that fails as the last one did says so in one short line.
+    if (state == DeviceState::kLost || (state == DeviceState::kReconnecting && copy.last_error != logged_error)) {
+      log->warn("{}: {} ({}): {}", copy.name, state == DeviceState::kLost ? "lost" : "failed", copy.port,
+                copy.last_error);
+      logged_error = copy.last_error;
+    }
+    if (state == DeviceState::kReconnecting) {
+      log->info("{}: reconnecting in {:.2f} s", copy.name, static_cast<double>(retry_in_ns) * 1e-9);
+    } else if (state == DeviceState::kStreaming) {
+      log->info("{}: streaming on {}", copy.name, copy.path);
+      logged_error.clear();
+    } else if (state != DeviceState::kLost) {
+      log->debug("{}: {}", copy.name, device_state_name(state));
     }
     observer_.on_device_status(copy);
   };
@@ -231,24 +262,30 @@ void DeviceManager::run(Device& device) {
   };
 
   std::int64_t backoff = options_.backoff_initial_ns;
-  std::uint64_t attempts = 0;
+  // A failure: `lost` once when a working (or first) attempt fails, then `reconnecting` with the
+  // wait before the next attempt, so watchers see why and when (PROTOCOL.md DEVICE).
+  bool failing = false;
+  const auto fail_and_wait = [&](const std::string& why) {
+    if (!failing) set_state(DeviceState::kLost, why);
+    failing = true;
+    set_state(DeviceState::kReconnecting, why, backoff);
+    wait_for(backoff);
+    backoff = std::min(backoff * 2, options_.backoff_max_ns);
+  };
   while (!device.stop.load()) {
-    set_state(attempts++ == 0 ? DeviceState::kConnected : DeviceState::kReconnecting);
     // Resolve the port.
     std::string path = device.config.port;
     if (path.rfind("emulate:", 0) == 0) {
       if (!device.emulator) {
-        auto config = parse_emulated_port(path);
-        auto emulator = config ? device.factory->make_emulator(*config) : nullptr;
+        auto emulator = make_emulator(*device.factory, path);
         if (!emulator) {
-          set_state(DeviceState::kStopped,
-                    config ? "emulator model not available for " + device.config.driver : config.error().message);
+          set_state(DeviceState::kStopped, emulator.error().message);
           return;
         }
         drivers::EmulatorHost::Options host_options;
         if (!options_.runtime_dir.empty())
           host_options.link_path = options_.runtime_dir + "/emulated-" + std::to_string(device.index);
-        auto host = drivers::EmulatorHost::start_pty(std::move(emulator), clock_, host_options);
+        auto host = drivers::EmulatorHost::start_pty(std::move(*emulator), clock_, host_options);
         if (!host) {
           set_state(DeviceState::kStopped, "emulator: " + host.error().message);
           return;
@@ -259,9 +296,7 @@ void DeviceManager::run(Device& device) {
     } else if (path == "auto") {
       auto picked = claim_auto_port(device);
       if (!picked) {
-        set_state(DeviceState::kLost, picked.error().message);
-        wait_for(backoff);
-        backoff = std::min(backoff * 2, options_.backoff_max_ns);
+        fail_and_wait(picked.error().message);
         continue;
       }
       path = *picked;
@@ -269,9 +304,7 @@ void DeviceManager::run(Device& device) {
     auto transport = open_path(path, device.config.baud);
     if (!transport) {
       release_port(device, true);
-      set_state(DeviceState::kLost, transport.error().message);
-      wait_for(backoff);
-      backoff = std::min(backoff * 2, options_.backoff_max_ns);
+      fail_and_wait(transport.error().message);
       continue;
     }
     if (tap_ != nullptr) tap_->link_opened(device.index);
@@ -280,8 +313,10 @@ void DeviceManager::run(Device& device) {
     {
       std::lock_guard lock(device.mutex);
       device.status.path = path;
+      device.status.last_error.clear();
       device.link = &link;
     }
+    set_state(DeviceState::kConnected);
     device.driver = driver.get();
     device.local_inputs.clear();
     set_state(DeviceState::kConfiguring);
@@ -292,6 +327,7 @@ void DeviceManager::run(Device& device) {
         ++device.status.connects;
       }
       backoff = options_.backoff_initial_ns;
+      failing = false;
       if (tap_ != nullptr) tap_->link_streaming(device.index);
       set_state(DeviceState::kStreaming);
       // Streaming: read a few frames per wake-up, except while one of this device's streams may
@@ -315,15 +351,15 @@ void DeviceManager::run(Device& device) {
       lost.streams = device.status.streams;
       device.link = nullptr;
     }
-    if (tap_ != nullptr) tap_->command(device.index, lost.command.host_ns, lost.command, lost.streams, "device lost");
+    if (tap_ != nullptr)
+      tap_->command(device.index, lost.command.host_ns, lost.command, lost.streams,
+                    device.stop.load() ? "stopped" : "device lost");
     apply(lost);
     device.driver = nullptr;
     // A port whose handshake failed is not this device: try the other candidates first.
     release_port(device, !started);
     if (device.stop.load()) break;
-    set_state(DeviceState::kLost, started ? std::string("link ended") : started.error().message);
-    wait_for(backoff);
-    backoff = std::min(backoff * 2, options_.backoff_max_ns);
+    fail_and_wait(started ? std::string("link ended") : started.error().message);
   }
   set_state(DeviceState::kStopped);
 }

@@ -39,8 +39,9 @@ struct DeviceStatus {
   drivers::DeviceInfo info;
   drivers::DecodeStats stats;
   std::vector<std::string> streams;
-  std::string last_error;
-  std::uint64_t connects = 0;  // successful handshakes
+  std::string last_error;        // why it was lost / is reconnecting (cleared when a port opens)
+  std::int64_t retry_in_ns = 0;  // kReconnecting: the wait before the next attempt
+  std::uint64_t connects = 0;    // successful handshakes
   std::uint64_t bytes_in = 0, bytes_out = 0;
   std::uint64_t dropped_samples = 0;  // ring full
 };
@@ -101,5 +102,9 @@ class DeviceManager {
 
 // "emulate:paper,model=mti-legacy,seed=3" → scenario and options. Errors name the bad part.
 Expected<drivers::EmulatorConfig> parse_emulated_port(const std::string& port);
+// The emulator an `emulate:` port asks for; the error names the port and what the family lacks
+// (model, scenario, rate). The configuration check builds one too, so no bad port gets to run.
+Expected<std::unique_ptr<drivers::Emulator>> make_emulator(const drivers::DriverFactory& factory,
+                                                           const std::string& port);
 
 }  // namespace gaitd::daemon

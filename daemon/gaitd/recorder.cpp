@@ -24,6 +24,7 @@ struct Recorder::Device {
   std::size_t context_bytes = 0;
   std::atomic<bool> in_handshake{false};
   bool recording = false;  // guarded by mutex (handshake phase)
+  bool linked = false;     // guarded by mutex: a link is up, so `context` is its handshake
 };
 
 namespace {
@@ -93,8 +94,13 @@ void Recorder::bytes_out(std::uint16_t device, std::int64_t host_ns, std::span<c
 
 void Recorder::command(std::uint16_t index, std::int64_t host_ns, const core::StreamCommand& command,
                        const std::vector<std::string>& streams, const std::string& label) {
-  if (index >= kMaxDevices || !devices_[index] || !recording_.load(std::memory_order_acquire)) return;
+  if (index >= kMaxDevices || !devices_[index]) return;
   Device& d = *devices_[index];
+  if (command.kind == core::StreamCommand::Kind::kDeviceLost) {
+    std::lock_guard lock(d.mutex);
+    d.linked = false;  // a continuation must not repeat the dead link's handshake
+  }
+  if (!recording_.load(std::memory_order_acquire)) return;
   PendingRecord record;
   switch (command.kind) {
     case core::StreamCommand::Kind::kMark:
@@ -130,6 +136,7 @@ void Recorder::link_opened(std::uint16_t index) {
   std::lock_guard lock(d.mutex);
   d.context.clear();
   d.context_bytes = 0;
+  d.linked = true;
   d.recording = recording_.load();
   d.in_handshake.store(true, std::memory_order_release);
 }
@@ -177,7 +184,9 @@ Expected<void> Recorder::write_context(cap::CaptureWriter& writer, bool context)
     std::vector<Device::Piece> pieces;
     {
       std::lock_guard lock(d.mutex);
-      pieces = d.context;
+      // A device whose link is down is still added (its index and driver, for what it sends when
+      // it returns) but without the handshake of the link it lost.
+      if (d.linked) pieces = d.context;
       if (!context) d.recording = true;  // from now on the handshake phase also feeds the ring
     }
     const std::int64_t now = clock_.now_ns();

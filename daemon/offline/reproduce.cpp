@@ -232,10 +232,11 @@ Expected<void> run_device(const SensorSpec& family, const std::vector<std::strin
   emulator.repeat = true;
   emulator.profile = profile;
   emulator.rate_hz = family.rate_hz;
-  auto device = factory->make_emulator(emulator);
-  if (!device)
-    return make_error(Errc::kUnsupported,
-                      family.driver + ": no emulator for model '" + family.model + "' with profile '" + profile + "'");
+  auto made = factory->make_emulator(emulator);
+  if (!made)
+    return make_error(Errc::kUnsupported, family.driver + ": no emulator for model '" + family.model +
+                                              "' with profile '" + profile + "': " + made.error().message);
+  auto device = std::move(*made);
   drivers::DeviceConfig config;
   config.driver = family.driver;
   config.port = "emulate:" + scenario;

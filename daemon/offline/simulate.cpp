@@ -66,10 +66,9 @@ Expected<SimulateResult> simulate_session(const SimulateRequest& request, const 
                                           const ByteCallback& bytes_out) {
   const drivers::DriverFactory* factory = drivers::find_driver(request.device.driver);
   if (factory == nullptr) return make_error(Errc::kInvalidArgument, "unknown driver '" + request.device.driver + "'");
-  auto emulator = factory->make_emulator(request.emulator);
-  if (!emulator)
-    return make_error(Errc::kInvalidArgument,
-                      request.device.driver + ": no emulator model '" + request.emulator.model + "'");
+  auto made = factory->make_emulator(request.emulator);
+  if (!made) return make_error(Errc::kInvalidArgument, request.device.driver + ": " + made.error().message);
+  auto emulator = std::move(*made);
   double duration = request.duration_s;
   if (duration <= 0.0) {
     auto scenario = core::sim::Scenario::parse(request.emulator.scenario, request.emulator.seed);

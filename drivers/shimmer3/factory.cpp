@@ -18,10 +18,15 @@ std::unique_ptr<Driver> make_shimmer3_driver(const DeviceConfig& config, Session
   return std::make_unique<shimmer3::Shimmer3Driver>(config, sink, clock);
 }
 
-std::unique_ptr<Emulator> make_shimmer3_emulator(const EmulatorConfig& config) {
+Expected<std::unique_ptr<Emulator>> make_shimmer3_emulator(const EmulatorConfig& config) {
   Expected<std::unique_ptr<shimmer3::Shimmer3Emulator>> emulator = shimmer3::Shimmer3Emulator::create(config);
-  if (!emulator) return nullptr;
-  return std::move(*emulator);
+  if (!emulator) return emulator.error();
+  return std::unique_ptr<Emulator>(std::move(*emulator));
+}
+
+Expected<void> check_shimmer3_config(const DeviceConfig& config) {
+  if (auto plan = shimmer3::plan_from_config(config); !plan) return plan.error();
+  return {};
 }
 
 // No USB device is claimed. A Shimmer3 streams over Bluetooth SPP (/dev/rfcommN, which is not
@@ -37,7 +42,12 @@ bool shimmer3_claims_usb(std::uint16_t /*vid*/, std::uint16_t /*pid*/) {
 
 extern const DriverFactory kShimmer3Factory;
 const DriverFactory kShimmer3Factory = {
-    "shimmer3", &make_shimmer3_session, &make_shimmer3_driver, &make_shimmer3_emulator, &shimmer3_claims_usb,
+    "shimmer3",
+    &make_shimmer3_session,
+    &make_shimmer3_driver,
+    &make_shimmer3_emulator,
+    &check_shimmer3_config,
+    &shimmer3_claims_usb,
     true,
 };
 

@@ -193,15 +193,52 @@ Expected<void> XsensDriver::go_to_config(Transport& transport) {
                                   seconds(timing_.after_reset_budget_ns) + " after Reset" + received_summary());
 }
 
+namespace {
+std::string format_hz(double hz) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%g Hz", hz);
+  return buffer;
+}
+bool mtdata2_rate(double rate) {
+  const double whole = std::round(rate);
+  return whole == rate && whole >= 1 && whole <= 400 && 400 % static_cast<int>(whole) == 0;
+}
+bool legacy_rate(double rate) {
+  const double period = std::round(115200.0 / rate);  // units of 1/115200 s (xbus.md §2 SetPeriod)
+  return period >= 225 && period <= 65535;
+}
+constexpr const char* kMtdata2Rates =
+    "rates that divide 400 Hz (1, 2, 4, 5, 8, 10, 16, 20, 25, 40, 50, 80, 100, 200, 400)";
+}  // namespace
+
+Expected<void> check_config(const DeviceConfig& config) {
+  if (config.output != "auto" && config.output != "mtdata2" && config.output != "legacy")
+    return make_error(Errc::kInvalidArgument, "output: '" + config.output + "' (expected auto, mtdata2 or legacy)");
+  if (!(config.rate_hz >= 0.0) || !std::isfinite(config.rate_hz))
+    return make_error(Errc::kInvalidArgument, "rate_hz: must be a positive number of Hz");
+  for (const std::string& s : config.sensors)
+    if (s != "acc" && s != "gyr" && s != "gyro" && s != "mag")
+      return make_error(Errc::kInvalidArgument, "sensors: unknown Xsens MTi sensor '" + s + "' (acc, gyr, mag)");
+  if (config.rate_hz == 0.0) return {};  // the generation's default
+  const std::string rate = format_hz(config.rate_hz);
+  if (config.output == "mtdata2" && !mtdata2_rate(config.rate_hz))
+    return make_error(Errc::kInvalidArgument, "rate_hz: " + rate + ": MTData2 devices output at " + kMtdata2Rates);
+  if (config.output == "legacy" && !legacy_rate(config.rate_hz))
+    return make_error(Errc::kInvalidArgument, "rate_hz: " + rate + ": the legacy MTi samples at 1.76–512 Hz");
+  if (!mtdata2_rate(config.rate_hz) && !legacy_rate(config.rate_hz))
+    return make_error(Errc::kInvalidArgument, "rate_hz: " + rate + ": no MTi runs at it (MTData2: " + kMtdata2Rates +
+                                                  "; legacy MTData: 1.76–512 Hz)");
+  return {};
+}
+
 Expected<void> XsensDriver::configure_mtdata2(Transport& transport, bool& unsupported) {
   unsupported = false;
   const double rate = config_.rate_hz > 0.0 ? config_.rate_hz : 400.0;
+  // output = "auto" on an MTData2 device: check_config allowed a rate only the legacy MTi has.
+  if (!mtdata2_rate(rate))
+    return fail(Errc::kInvalidArgument,
+                "rate_hz = " + format_hz(rate) + ": MTData2 devices output at " + kMtdata2Rates);
   const double whole = std::round(rate);
-  if (whole != rate || whole < 1 || whole > 400 || 400 % static_cast<int>(whole) != 0) {
-    return fail(Errc::kInvalidArgument, "rate = " + std::to_string(rate) +
-                                            ": MTData2 devices output at rates that divide 400 Hz "
-                                            "(1, 2, 4, 5, 8, 10, 16, 20, 25, 40, 50, 80, 100, 200, 400)");
-  }
   const auto hz = static_cast<std::uint16_t>(whole);
   std::vector<OutputEntry> entries = {
       {xdi::kPacketCounter, 0xFFFF}, {xdi::kSampleTimeFine, 0xFFFF}, {xdi::kAcceleration, hz}};
@@ -227,8 +264,8 @@ Expected<void> XsensDriver::configure_mtdata2(Transport& transport, bool& unsupp
 Expected<void> XsensDriver::configure_legacy(Transport& transport) {
   const double rate = config_.rate_hz > 0.0 ? config_.rate_hz : 100.0;
   const double period = std::round(115200.0 / rate);  // units of 1/115200 s (xbus.md §2 SetPeriod)
-  if (!(period >= 225 && period <= 65535))
-    return fail(Errc::kInvalidArgument, "rate = " + std::to_string(rate) + ": the legacy MTi samples at 1.76–512 Hz");
+  if (!legacy_rate(rate))
+    return fail(Errc::kInvalidArgument, "rate_hz = " + format_hz(rate) + ": the legacy MTi samples at 1.76–512 Hz");
   if (std::abs(115200.0 / period - rate) > 1e-9 * rate) {
     logger()->warn("xsens-mti on {}: {} Hz is not a whole period; the device runs at {:.4f} Hz", port_, rate,
                    115200.0 / period);
@@ -264,21 +301,11 @@ Expected<void> XsensDriver::start(Transport& transport) {
     ~Done() { flag = false; }
   } done{answer_wakeup_};
 
-  if (config_.output != "auto" && config_.output != "mtdata2" && config_.output != "legacy")
-    return fail(Errc::kInvalidArgument, "output = '" + config_.output + "' (expected auto, mtdata2 or legacy)");
-  if (!(config_.rate_hz >= 0.0) || !std::isfinite(config_.rate_hz))
-    return fail(Errc::kInvalidArgument, "rate must be a positive number of Hz");
+  if (auto checked = check_config(config_); !checked) return fail(checked.error().code, checked.error().message);
   if (!config_.sensors.empty()) {
-    want_gyro_ = want_mag_ = false;
-    for (const std::string& s : config_.sensors) {
-      if (s == "gyr" || s == "gyro") {
-        want_gyro_ = true;
-      } else if (s == "mag") {
-        want_mag_ = true;
-      } else if (s != "acc") {
-        return fail(Errc::kInvalidArgument, "sensors: unknown sensor '" + s + "' (acc, gyr, mag)");
-      }
-    }
+    want_gyro_ = std::find(config_.sensors.begin(), config_.sensors.end(), "gyr") != config_.sensors.end() ||
+                 std::find(config_.sensors.begin(), config_.sensors.end(), "gyro") != config_.sensors.end();
+    want_mag_ = std::find(config_.sensors.begin(), config_.sensors.end(), "mag") != config_.sensors.end();
   }
 
   if (auto r = detect_baud(transport); !r) return r;

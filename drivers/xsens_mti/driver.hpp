@@ -92,6 +92,9 @@ class XsensDriver final : public Driver, private FrameObserver {
   bool want_mag_ = true;
 };
 
+// The factory's check_config: output, sensors and a rate the configured output can run at.
+Expected<void> check_config(const DeviceConfig& config);
+
 // DeviceConfig → driver (the factory's make_driver).
 std::unique_ptr<Driver> make_driver(const DeviceConfig& config, SessionSink& sink, const core::Clock& clock);
 

@@ -749,8 +749,11 @@ void XsensEmulator::send(std::vector<std::uint8_t>& frame, bool is_data, std::in
   ++frames_sent_;
 }
 
-std::unique_ptr<Emulator> make_emulator(const EmulatorConfig& config) {
-  return XsensEmulator::create(config);
+Expected<std::unique_ptr<Emulator>> make_emulator(const EmulatorConfig& config) {
+  std::string why;
+  std::unique_ptr<Emulator> emulator = XsensEmulator::create(config, {}, &why);
+  if (!emulator) return make_error(Errc::kInvalidArgument, why);
+  return emulator;
 }
 
 }  // namespace gaitd::drivers::xsens

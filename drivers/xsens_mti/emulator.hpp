@@ -156,7 +156,7 @@ class XsensEmulator final : public Emulator {
   std::vector<std::uint8_t> frame_;
 };
 
-// EmulatorConfig → the emulator (the factory's make_emulator); nullptr for an unknown model.
-std::unique_ptr<Emulator> make_emulator(const EmulatorConfig& config);
+// EmulatorConfig → the emulator (the factory's make_emulator); the error says what is unknown.
+Expected<std::unique_ptr<Emulator>> make_emulator(const EmulatorConfig& config);
 
 }  // namespace gaitd::drivers::xsens

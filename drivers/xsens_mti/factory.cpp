@@ -24,7 +24,13 @@ bool claims_xsens_usb(std::uint16_t vid, std::uint16_t pid) {
 
 extern const DriverFactory kXsensMtiFactory;
 const DriverFactory kXsensMtiFactory = {
-    "xsens-mti", &make_xsens_session, &xsens::make_driver, &xsens::make_emulator, &claims_xsens_usb, false,
+    "xsens-mti",
+    &make_xsens_session,
+    &xsens::make_driver,
+    &xsens::make_emulator,
+    &xsens::check_config,
+    &claims_xsens_usb,
+    false,
 };
 
 }  // namespace gaitd::drivers

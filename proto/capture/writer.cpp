@@ -77,6 +77,7 @@ Expected<std::unique_ptr<CaptureWriter>> CaptureWriter::create(WriterOptions opt
 }
 
 Expected<void> CaptureWriter::open_file(std::uint32_t index, const std::string& previous) {
+  file_opened_ns_ = clock_.now_ns();
   const std::string name = capture_file_name(base_, index);
   stats_.file = options_.directory / name;
   const int fd = ::openat(dir_fd_, name.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0640);
@@ -162,7 +163,7 @@ Expected<void> CaptureWriter::append_one(RecordType type, std::uint8_t flags, st
   const std::size_t size = kRecordHeaderBytes + payload.size() + kCrcBytes;
   if (type != RecordType::kEnd && !in_new_file_callback_ && file_records_ > 0) {
     const bool too_big = options_.max_file_bytes > 0 && file_bytes_ + size > options_.max_file_bytes;
-    const bool too_old = options_.max_file_ns > 0 && host_ns - file_first_host_ns_ >= options_.max_file_ns;
+    const bool too_old = options_.max_file_ns > 0 && clock_.now_ns() - file_opened_ns_ >= options_.max_file_ns;
     if (too_big || too_old) {
       if (auto ok = rotate(); !ok) return ok;
     }
@@ -182,7 +183,6 @@ Expected<void> CaptureWriter::append_one(RecordType type, std::uint8_t flags, st
   if (!payload.empty()) std::memcpy(p + kRecordHeaderBytes, payload.data(), payload.size());
   put_u32(p + kRecordHeaderBytes + payload.size(),
           crc32c(std::span<const std::uint8_t>(p, kRecordHeaderBytes + payload.size())));
-  if (file_records_ == 0) file_first_host_ns_ = host_ns;
   last_host_ns_ = host_ns;
   ++file_records_;
   file_bytes_ += size;

@@ -24,10 +24,12 @@ namespace gaitd::proto::capture {
 class CaptureWriter;
 
 struct WriterOptions {
-  std::filesystem::path directory;      // must exist
-  std::string base_name;                // from expand_template(); files are capture_file_name(base, i)
-  std::uint64_t max_file_bytes = 0;     // rotate before a file would pass this size (0 = never)
-  std::int64_t max_file_ns = 0;         // rotate once a file spans this much host time (0 = never)
+  std::filesystem::path directory;   // must exist
+  std::string base_name;             // from expand_template(); files are capture_file_name(base, i)
+  std::uint64_t max_file_bytes = 0;  // rotate before a file would pass this size (0 = never)
+  // Rotate once a file has been open this long on the writer's clock (0 = never). Not by the
+  // records' host_ns: a continuation's context records carry the handshake's original times.
+  std::int64_t max_file_ns = 0;
   std::int64_t flush_ns = 200'000'000;  // buffered records reach the OS within this (flush_ms)
   // fdatasync at most this often after a flush (0 = after every flush, < 0 = only at rotation and
   // close). Headers, rotation and close are always synced.
@@ -112,7 +114,7 @@ class CaptureWriter {
   std::vector<std::uint8_t> buffer_;
   std::uint64_t file_bytes_ = 0;  // this file, including buffered bytes
   std::uint64_t file_records_ = 0;
-  std::int64_t file_first_host_ns_ = 0;
+  std::int64_t file_opened_ns_ = 0;  // clock_ when the current file was created
   std::int64_t last_host_ns_ = 0;
   int open_errno_ = 0;                   // errno of the last failed openat (name taken?)
   std::int64_t oldest_buffered_ns_ = 0;  // clock time of the first buffered record

@@ -110,6 +110,10 @@ class BoundedDomBuilder final : public nlohmann::json_sax<Json> {
 }  // namespace
 
 Expected<nlohmann::json> parse_json_bounded(std::string_view text, int max_depth) {
+  // nlohmann's lexer takes a NUL byte for the end of input, so `{"cmd":"ping"}\0garbage` would
+  // parse; a NUL is never valid JSON text (raw control characters are not allowed in strings either).
+  if (const auto nul = text.find('\0'); nul != std::string_view::npos)
+    return make_error(Errc::kProtocol, "malformed JSON: NUL byte at column " + std::to_string(nul + 1));
   BoundedDomBuilder builder(max_depth);
   if (!Json::sax_parse(text.begin(), text.end(), &builder)) return make_error(Errc::kProtocol, builder.error());
   return std::move(builder.root());

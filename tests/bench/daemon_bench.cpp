@@ -488,8 +488,9 @@ int main(int argc, char** argv) {
     dev->emulator_config.rate_hz = o.rate;
     const drivers::DriverFactory* factory = drivers::find_driver(d.driver);
     if (factory == nullptr) return fail(std::string("no driver ") + d.driver);
-    dev->emulator = factory->make_emulator(dev->emulator_config);
-    if (!dev->emulator) return fail(std::string("no emulator model ") + d.model);
+    auto emulator = factory->make_emulator(dev->emulator_config);
+    if (!emulator) return fail(std::string("no emulator model ") + d.model + ": " + emulator.error().message);
+    dev->emulator = std::move(*emulator);
     auto pair = drivers::open_pty_pair();
     if (!pair) return fail(pair.error().message);
     dev->pty = std::move(*pair);

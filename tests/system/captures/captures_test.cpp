@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <sys/resource.h>
 
+#include "proto/capture/reader.hpp"
 #include "tests/system/support/golden.hpp"
 
 namespace gaitd::system_test {
@@ -155,6 +156,86 @@ TEST_F(Captures, SigkilledRecordingReplaysToItsLastCompleteRecord) {
   for (const auto& l : replayed) replayed_set.insert(strip_time(Json::parse(l).dump()));
   // The recording started before the client watched, so every live DISTANCE is in the capture.
   for (const auto& live : rec.distances) EXPECT_TRUE(replayed_set.count(strip_time(live))) << live;
+}
+
+// A recording rotated by time: one file per interval, although each continuation repeats the
+// devices' handshakes as context with their original (old) times; each continuation opens with that
+// context, the files read back as one recording, and the SIGTERM stop ends each link as "stopped".
+TEST_F(Captures, TimeRotationStartsOneFilePerInterval) {
+  const auto captures = dir_ / "captures";
+  std::filesystem::create_directories(dir_ / "live");
+  std::ofstream(dir_ / "gaitd.toml") << "[capture]\nrotate_interval_s = 1\n";
+  const auto started = std::chrono::steady_clock::now();
+  Gaitd gaitd(dir_ / "live",
+              {"--simulate=paper", "--config", (dir_ / "gaitd.toml").string(), "--record", captures.string()});
+  ASSERT_TRUE(gaitd.ready()) << gaitd.log();
+  LineClient c = gaitd.connect();
+  ASSERT_TRUE(c.request(R"({"cmd":"watch","classes":["DISTANCE"]})", "WATCH"));
+  std::vector<Json> live;
+  while (live.size() < 3) {
+    auto d = c.read_class("DISTANCE", std::chrono::seconds(40));
+    if (!d) break;
+    live.push_back(*d);
+  }
+  ASSERT_EQ(live.size(), 3u) << gaitd.log();
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  EXPECT_EQ(gaitd.stop(), 0) << gaitd.log();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+
+  const auto files = captures_in(captures);
+  EXPECT_GE(files.size(), 3u);
+  EXPECT_LE(static_cast<double>(files.size()), seconds + 2.0) << files.size() << " files in " << seconds << " s";
+  std::optional<std::filesystem::path> first;
+  for (const auto& file : files) {
+    auto reader = proto::capture::CaptureReader::open(file);
+    ASSERT_TRUE(reader) << reader.error().message;
+    if (reader->header().file_index == 0) {
+      first = file;
+      continue;
+    }
+    // A continuation: both devices' context first (device_added, then the handshake), then live data.
+    proto::capture::RecordView v;
+    std::set<std::uint16_t> added;
+    std::size_t context = 0, live_records = 0;
+    bool context_after_live = false;
+    while (reader->next(v)) {
+      if (v.context()) {
+        ++context;
+        context_after_live = context_after_live || live_records > 0;
+        if (v.type() == proto::capture::RecordType::kDeviceAdded) added.insert(v.device);
+      } else if (v.type() != proto::capture::RecordType::kEnd) {
+        ++live_records;
+      }
+    }
+    EXPECT_TRUE(reader->status()) << reader->status().error().message;
+    EXPECT_EQ(added, (std::set<std::uint16_t>{0, 1})) << file;
+    EXPECT_FALSE(context_after_live) << file;
+    EXPECT_GT(live_records, context) << file << ": a continuation of mostly context";
+  }
+  ASSERT_TRUE(first);
+  auto sequence = proto::capture::CaptureSequence::open(*first);
+  ASSERT_TRUE(sequence) << sequence.error().message;
+  proto::capture::RecordView v;
+  std::vector<std::string> reasons;
+  while (sequence->next(v)) {
+    if (v.type() != proto::capture::RecordType::kDeviceRemoved) continue;
+    const Json removed = Json::parse(std::string(v.payload.begin(), v.payload.end()));
+    reasons.push_back(removed["reason"]);
+  }
+  EXPECT_TRUE(sequence->status()) << sequence->status().error().message;
+  EXPECT_EQ(sequence->files(), files.size());
+  EXPECT_EQ(reasons, (std::vector<std::string>{"stopped", "stopped"}));
+
+  // Offline, the rotated recording is one session: every live DISTANCE is in its analysis.
+  const auto analyzed = run_command(dir_, {gaitctl_binary(), "analyze", first->string(), "--format", "jsonl"});
+  ASSERT_EQ(analyzed.code, 0) << analyzed.err;
+  std::set<std::pair<std::string, std::int64_t>> offline;
+  for (const auto& line : split_lines(analyzed.out)) {
+    const Json row = Json::parse(line);
+    offline.emplace(row["stream"].get<std::string>(), row["segment"].get<std::int64_t>());
+  }
+  for (const Json& d : live)
+    EXPECT_TRUE(offline.count({d["stream"].get<std::string>(), d["segment"].get<std::int64_t>()})) << d.dump();
 }
 
 // A torn copy of a capture (cut inside a record, as a power loss can leave it): `capture info` and

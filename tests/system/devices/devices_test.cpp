@@ -26,6 +26,7 @@ TEST(Devices, LostDeviceFlagsTheOpenSegmentAndReconnects) {
   ASSERT_TRUE(c.request(R"({"cmd":"watch","classes":["DEVICE","SEGMENT","DISTANCE"]})", "WATCH"));
 
   std::vector<std::string> states;  // mti-lossy's DEVICE states in order
+  std::vector<Json> objects;        // and the objects
   std::optional<Json> flagged;      // the DISTANCE of the segment the loss cut
   std::size_t distances_after_return = 0, steady_distances = 0;
   bool returned = false;
@@ -38,6 +39,7 @@ TEST(Devices, LostDeviceFlagsTheOpenSegmentAndReconnects) {
     const Json j = Json::parse(*line);
     if (j["class"] == "DEVICE" && j["device"] == "mti-lossy") {
       states.push_back(j["state"]);
+      objects.push_back(j);
       if (states.back() == "streaming" && std::count(states.begin(), states.end(), "lost") > 0) returned = true;
     }
     if (j["class"] != "DISTANCE") continue;
@@ -48,12 +50,40 @@ TEST(Devices, LostDeviceFlagsTheOpenSegmentAndReconnects) {
     if (std::find(flags.begin(), flags.end(), "device_lost") != flags.end()) flagged = j;
     if (returned) ++distances_after_return;
   }
+  // Both devices calibrated their orientation on the scenario's opening rest, and DEVICES says so.
+  const auto devices = c.request(R"({"cmd":"devices"})", "DEVICES");
+  ASSERT_TRUE(devices) << gaitd.log();
+  for (const Json& d : (*devices)["devices"])
+    for (const Json& s : d["streams"]) EXPECT_TRUE(s.value("calibrated", false)) << d.dump();
   EXPECT_EQ(gaitd.stop(), 0) << gaitd.log();
   ASSERT_THAT(states, Contains("lost")) << gaitd.log();
   // lost → reconnecting → (configuring) → streaming, in that order.
   const auto lost = std::find(states.begin(), states.end(), "lost");
   const auto again = std::find(lost, states.end(), "streaming");
   EXPECT_NE(std::find(lost, again, "reconnecting"), again) << "no reconnecting between lost and streaming";
+  // PROTOCOL.md DEVICE: `lost` says why, then every `reconnecting` says when the next attempt is;
+  // `message` belongs to those two states only; streams describe their sensor.
+  EXPECT_EQ(std::find(states.begin(), lost, "reconnecting"), lost) << "reconnecting before the first lost";
+  std::size_t described = 0;  // streaming DEVICE objects that list the streams
+  for (const Json& d : objects) {
+    const std::string state = d["state"];
+    const bool failed = state == "lost" || state == "reconnecting";
+    EXPECT_EQ(d.contains("message"), failed) << d.dump();
+    EXPECT_EQ(d.contains("retry_in"), state == "reconnecting") << d.dump();
+    if (state == "reconnecting") {
+      EXPECT_GT(d["retry_in"].get<double>(), 0.0) << d.dump();
+    }
+    // The first `streaming` may come before the first sample announces the stream; a DEVICE follows.
+    if (state != "streaming" || !d.contains("streams")) continue;
+    ++described;
+    for (const Json& s : d["streams"]) {
+      EXPECT_EQ(s.value("sensor", ""), "ADXL206") << d.dump();  // the legacy MTi's accelerometer
+      EXPECT_EQ(s.value("rate", 0.0), 120.0) << d.dump();
+      EXPECT_GT(s.value("range", 0.0), 0.0) << d.dump();
+      EXPECT_TRUE(s.contains("calibrated")) << d.dump();
+    }
+  }
+  EXPECT_GE(described, 1u) << "no DEVICE watcher was told the streams";
   ASSERT_TRUE(returned) << "the device did not stream again";
   ASSERT_TRUE(flagged) << "no DISTANCE flagged device_lost";
   EXPECT_FALSE((*flagged)["quality"]["valid"].get<bool>()) << flagged->dump();

@@ -8,6 +8,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <string>
+#include <sys/stat.h>
 
 namespace gaitd::daemon {
 namespace {
@@ -266,6 +267,10 @@ TEST(Config, PipelineRejectsBadValues) {
               HasSubstr("test.toml:2:19: pipeline.methods: unknown method \"kalman\""));
   EXPECT_THAT(error_of("[pipeline]\nmethods = []\n"), HasSubstr("pipeline.methods: must name at least one method"));
   EXPECT_THAT(error_of("[pipeline]\nmethods = [\"msi\", \"msi\"]\n"), HasSubstr("twice"));
+  // "all" stands alone, in either order.
+  EXPECT_THAT(error_of("[pipeline]\nmethods = [\"all\", \"msi\"]\n"), HasSubstr("\"all\" already includes \"msi\""));
+  EXPECT_THAT(error_of("[pipeline]\nmethods = [\"msi\", \"all\"]\n"),
+              HasSubstr("\"all\" already includes every method"));
   EXPECT_THAT(error_of("[pipeline]\nmethods = [1]\n"), HasSubstr("pipeline.methods"));
   EXPECT_THAT(error_of("[pipeline]\nmethods = 3\n"), HasSubstr("pipeline.methods"));
   EXPECT_THAT(error_of("[pipeline]\nmethods = [\"cms\"]\n"),
@@ -291,6 +296,14 @@ TEST(Config, SegmentationRejectsBadValues) {
   EXPECT_THAT(error_of("[pipeline.segmentation]\nwindow_s = 9\n"), HasSubstr("must not exceed max_segment_s"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nonset_sigma = 0\n"), HasSubstr("onset_sigma"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nstill_sigma = 7\n"), HasSubstr("must not exceed onset_sigma"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nonset_sigma = 3\n"),
+              HasSubstr("test.toml:2:15: pipeline.segmentation.onset_sigma: must be at least still_sigma"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmax_segment_s = 0.5\n"),
+              HasSubstr("test.toml:2:17: pipeline.segmentation.max_segment_s: must be at least window_s"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nmax_segment_s = 0.5\nwindow_s = 0.4\nmargin_s = 0.3\n"),
+              HasSubstr("pipeline.segmentation.margin_s: twice the margin"));
+  EXPECT_THAT(error_of("[pipeline.segmentation]\nwindow_s = 0.1\nmargin_s = 0.05\nmax_segment_s = 0.1\n"),
+              HasSubstr("pipeline.segmentation.margin_s"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nend_velocity_fraction = 1\n"), HasSubstr("end_velocity_fraction"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nmin_speed = -1\n"), HasSubstr("min_speed"));
   EXPECT_THAT(error_of("[pipeline.segmentation]\nrest_sigma = 0\n"), HasSubstr("rest_sigma"));
@@ -300,7 +313,12 @@ TEST(Config, SegmentationRejectsBadValues) {
 
 TEST(Config, OfiRejectsBadValues) {
   EXPECT_THAT(error_of("[pipeline.ofi]\nfc = 0\n"), HasSubstr("pipeline.ofi.fc"));
-  EXPECT_THAT(error_of("[pipeline.ofi]\nfc_min = 6\n"), HasSubstr("pipeline.ofi.fc_max: must be greater than fc_min"));
+  // A rule between two keys names the one the file sets.
+  EXPECT_THAT(error_of("[pipeline.ofi]\nfc_min = 6\n"),
+              HasSubstr("test.toml:2:10: pipeline.ofi.fc_min: must be less than fc_max"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\nfc_max = 0.005\n"),
+              HasSubstr("pipeline.ofi.fc_max: must be greater than fc_min"));
+  EXPECT_THAT(error_of("[pipeline.ofi]\nfc_min = 6\nfc_max = 5\n"), HasSubstr("pipeline.ofi.fc_max"));
   EXPECT_THAT(error_of("[pipeline.ofi]\nfc_max = -1\n"), HasSubstr("pipeline.ofi.fc_max"));
   EXPECT_THAT(error_of("[pipeline.ofi]\ngrid = 1\n"), HasSubstr("pipeline.ofi.grid"));
   EXPECT_THAT(error_of("[pipeline.ofi]\ntol = 1\n"), HasSubstr("pipeline.ofi.tol"));
@@ -331,7 +349,7 @@ read_pacing_ms = 0
 
 [[device]]
 driver = "shimmer3"
-port = "emulate:paper:exp3,profile=ls"
+port = "emulate:paper:exp3,model=shimmer3-ls,seed=4"
 )");
   ASSERT_EQ(c.devices.size(), 3u);
   const drivers::DeviceConfig& x = c.devices[0];
@@ -349,7 +367,7 @@ port = "emulate:paper:exp3,profile=ls"
   EXPECT_DOUBLE_EQ(s.read_pacing_ms, 0.0);
   EXPECT_EQ(s.output, "auto");
   const drivers::DeviceConfig& e = c.devices[2];
-  EXPECT_EQ(e.port, "emulate:paper:exp3,profile=ls");
+  EXPECT_EQ(e.port, "emulate:paper:exp3,model=shimmer3-ls,seed=4");
   EXPECT_EQ(e.name, "");
   EXPECT_DOUBLE_EQ(e.rate_hz, 0.0);
   EXPECT_TRUE(e.sensors.empty());
@@ -391,6 +409,45 @@ TEST(Config, DeviceRejectsBadValues) {
               HasSubstr("must be one of auto, mtdata2, legacy"));
   EXPECT_THAT(error_of(head + "speed = 1\n"), HasSubstr("test.toml:3:1: unknown key 'device[0].speed'"));
   EXPECT_THAT(error_of("[device]\ndriver = \"shimmer3\"\n"), HasSubstr("device: must be written as [[device]] tables"));
+}
+
+TEST(Config, DeviceIsCheckedAgainstItsFamily) {
+  // What a device thread would only retry forever is refused at load, naming the key.
+  const std::string shimmer = "[[device]]\ndriver = \"shimmer3\"\n";
+  const std::string xsens = "[[device]]\ndriver = \"xsens-mti\"\n";
+  EXPECT_THAT(error_of(shimmer + "port = \"emulate:bogus\"\n"),
+              HasSubstr("test.toml:3:8: device[0].port: port 'emulate:bogus': unknown scenario 'bogus'"));
+  EXPECT_THAT(error_of(shimmer + "port = \"emulate:paper,foo=1\"\n"), HasSubstr("unknown emulator option 'foo'"));
+  EXPECT_THAT(error_of(shimmer + "port = \"emulate:paper,seed=x\"\n"), HasSubstr("bad value for 'seed'"));
+  EXPECT_THAT(error_of(xsens + "port = \"emulate:paper,model=mti-9000\"\n"),
+              HasSubstr("unknown Xsens emulator model 'mti-9000'"));
+  EXPECT_THAT(error_of(shimmer + "port = \"emulate:paper,model=shimmer3-xyz\"\n"), HasSubstr("device[0].port"));
+  EXPECT_THAT(error_of(shimmer + "sensors = [\"nosuch\"]\n"),
+              HasSubstr("test.toml:3:11: device[0].sensors: unknown Shimmer3 sensor 'nosuch'"));
+  EXPECT_THAT(error_of(shimmer + "sensors = [\"gyro\", \"mag\"]\n"),
+              HasSubstr("device[0].sensors: a Shimmer3 stream needs accel_ln or accel_wr"));
+  EXPECT_THAT(error_of(shimmer + "rate_hz = 0.4\n"), HasSubstr("device[0].rate_hz: 0.4"));
+  EXPECT_THAT(error_of(xsens + "sensors = [\"accel_ln\"]\n"),
+              HasSubstr("device[0].sensors: unknown Xsens MTi sensor 'accel_ln'"));
+  EXPECT_THAT(error_of(xsens + "rate_hz = 7\noutput = \"mtdata2\"\n"),
+              HasSubstr("test.toml:3:11: device[0].rate_hz: 7 Hz: MTData2 devices output at rates that divide 400 Hz"));
+  EXPECT_THAT(error_of(xsens + "rate_hz = 600\noutput = \"legacy\"\n"),
+              HasSubstr("device[0].rate_hz: 600 Hz: the legacy MTi samples at 1.76–512 Hz"));
+  EXPECT_THAT(error_of(xsens + "rate_hz = 1000\n"), HasSubstr("device[0].rate_hz: 1000 Hz: no MTi runs at it"));
+  // Rates one generation has: fine until the device says which it is.
+  EXPECT_EQ(error_of(xsens + "rate_hz = 7\n"), "");
+  EXPECT_EQ(error_of(xsens + "rate_hz = 7\noutput = \"legacy\"\n"), "");
+  EXPECT_EQ(error_of(xsens + "rate_hz = 400\n"), "");
+  EXPECT_EQ(
+      error_of(xsens + "sensors = [\"acc\", \"gyr\", \"mag\"]\nport = \"emulate:walk,model=mti-legacy,drop=0.01\"\n"),
+      "");
+  EXPECT_EQ(error_of(shimmer + "sensors = [\"accel_wr\"]\nrate_hz = 204.8\nport = \"emulate:paper:exp3\"\n"), "");
+}
+
+TEST(Config, SocketPathIsAbsolute) {
+  EXPECT_THAT(error_of("[server]\nsocket = \"run/g.sock\"\n"),
+              HasSubstr("test.toml:2:10: server.socket: must be an absolute path"));
+  EXPECT_EQ(parse("[server]\nsocket = \"/run/g.sock\"\n").server.socket, "/run/g.sock");
 }
 
 TEST(Config, DevicesMustNotCollide) {
@@ -454,6 +511,30 @@ TEST_F(ConfigFileTest, MissingExplicitFileIsAFileError) {
   EXPECT_THROW(load_config(dir_ / "absent.toml"), ConfigFileError);
   // A directory cannot be read as a file either.
   EXPECT_THROW(load_config_file(dir_), ConfigFileError);
+}
+
+TEST_F(ConfigFileTest, OnlyRegularFilesOfSaneSizeAreRead) {
+  // A FIFO would block the start-up forever; a huge file is not a configuration.
+  const auto fifo = dir_ / "fifo.toml";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  try {
+    load_config_file(fifo);
+    FAIL() << "a FIFO was read";
+  } catch (const ConfigFileError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("not a regular file"));
+  }
+  const auto big = dir_ / "big.toml";
+  {
+    std::ofstream out(big);
+    const std::string comment = "# " + std::string(1000, 'x') + "\n";
+    for (std::uintmax_t n = 0; n <= kMaxConfigBytes / comment.size(); ++n) out << comment;
+  }
+  try {
+    load_config_file(big);
+    FAIL() << "a file over the limit was read";
+  } catch (const ConfigFileError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("larger than the 1 MiB"));
+  }
 }
 
 TEST_F(ConfigFileTest, ShippedExampleParses) {

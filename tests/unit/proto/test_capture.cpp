@@ -522,9 +522,12 @@ TEST(Capture, RotationByTime) {
   WriterOptions o = options(dir);
   o.max_file_ns = 1'000'000'000;
   auto w = make_writer(std::move(o), clock);
-  for (int i = 0; i < 20; ++i) ASSERT_TRUE(w->note("tick", i * 300'000'000LL));
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_TRUE(w->note("tick", i * 300'000'000LL));
+    clock.advance(300'000'000);
+  }
   ASSERT_TRUE(w->close());
-  // Records at 0, 0.3, 0.6, 0.9 s per file: the fifth would make the file span ≥ 1 s.
+  // Records at 0, 0.3, 0.6, 0.9 s after each file opened: the fifth comes 1.2 s after, in a new file.
   EXPECT_EQ(w->stats().files, 5u);
   auto seq = CaptureSequence::open(dir.path() / "subject01-20240501T123456Z.gaitcap");
   RecordView v;
@@ -532,6 +535,26 @@ TEST(Capture, RotationByTime) {
   while (seq->next(v)) ++n;
   EXPECT_EQ(n, 20);
   EXPECT_TRUE(seq->status());
+}
+
+TEST(Capture, RotationByTimeIgnoresTheContextsOldTimes) {
+  // A continuation opens with context records stamped at the handshake, long ago: the file's age
+  // is the writer's clock since it opened, or every continuation would rotate at its first record.
+  TempDir dir;
+  core::ManualClock clock(3600'000'000'000LL);
+  WriterOptions o = options(dir);
+  o.max_file_ns = 1'000'000'000;
+  DeviceRecord device;
+  device.driver = "xsens-mti";
+  o.on_new_file = [device](CaptureWriter& writer) { return writer.device_added(device, 1'000, true); };
+  auto w = make_writer(std::move(o), clock);
+  ASSERT_TRUE(w->device_added(device, 1'000));
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_TRUE(w->bytes_in(0, clock.now_ns(), std::vector<std::uint8_t>(10, 0xFA)));
+    clock.advance(300'000'000);
+  }
+  ASSERT_TRUE(w->close());
+  EXPECT_EQ(w->stats().files, 5u);
 }
 
 TEST(Capture, FlushLatencyIsBoundedAndEventsFlushAtOnce) {

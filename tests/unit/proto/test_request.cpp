@@ -130,6 +130,18 @@ TEST(ParseRequest, BadJson) {
   }
 }
 
+TEST(ParseRequest, NulByteIsBadJson) {
+  // nlohmann's lexer ends its input at a NUL: without the check the first object would be taken.
+  using namespace std::string_literals;
+  for (const std::string& line : {"{\"cmd\":\"ping\"}\0garbage"s, "{\"cmd\":\"ping\"}\0"s, "\0{\"cmd\":\"ping\"}"s,
+                                  "{\"cmd\":\"mark\",\"label\":\"a\0b\"}"s}) {
+    SCOPED_TRACE(testing::PrintToString(line));
+    std::string message;
+    EXPECT_EQ(parse_fail(line, &message), ErrorCode::kBadJson);
+    EXPECT_NE(message.find("NUL byte"), std::string::npos) << message;
+  }
+}
+
 TEST(ParseRequest, InvalidUtf8IsBadJson) {
   // Overlong '/', a lone continuation byte, a surrogate, beyond U+10FFFF, a truncated sequence.
   for (const char* bad : {"\xC0\xAF", "\x80", "\xED\xA0\x80", "\xF4\x90\x80\x80", "\xE2\x82", "\xFF"}) {

@@ -340,9 +340,11 @@ TEST(Shimmer3Driver, RegistryFactory) {
   EXPECT_FALSE(factory->claims_usb(0x0403, 0x6010));  // the dock's FTDI does not carry the stream
   EmulatorConfig config;
   config.model = "shimmer3-bts+imu=lsm303ahtr";
-  EXPECT_NE(factory->make_emulator(config), nullptr);
+  EXPECT_TRUE(factory->make_emulator(config).has_value());
   config.model = "shimmer3-xyz";
-  EXPECT_EQ(factory->make_emulator(config), nullptr);
+  auto unknown = factory->make_emulator(config);
+  ASSERT_FALSE(unknown.has_value());
+  EXPECT_NE(unknown.error().message.find("shimmer3-xyz"), std::string::npos) << unknown.error().message;
   RecordingSink sink;
   SessionOptions options;
   EXPECT_NE(factory->make_session(sink, options), nullptr);

@@ -327,9 +327,11 @@ TEST(XsensFactory, RegisteredWithItsUsbIds) {
   EXPECT_FALSE(f->claims_usb(0x0403, 0x6001));  // a generic FTDI cable
   EmulatorConfig ec;
   ec.model = "mti-legacy";
-  EXPECT_NE(f->make_emulator(ec), nullptr);
+  EXPECT_TRUE(f->make_emulator(ec).has_value());
   ec.model = "mti-9000";
-  EXPECT_EQ(f->make_emulator(ec), nullptr);
+  auto unknown = f->make_emulator(ec);
+  ASSERT_FALSE(unknown.has_value());
+  EXPECT_NE(unknown.error().message.find("mti-9000"), std::string::npos) << unknown.error().message;
   RecordingSink sink;
   EXPECT_NE(f->make_session(sink, {}), nullptr);
 }
