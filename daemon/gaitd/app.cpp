@@ -37,6 +37,7 @@ App::App(DaemonConfig config, RunOptions options, std::unique_ptr<Backend> backe
 }
 
 App::~App() {
+  if (server_) server_->stop_deferred();
   if (backend_) backend_->stop();
   server_.reset();
 }
@@ -88,8 +89,9 @@ void App::shutdown(const char* why) {
   notifier_.stopping();
   signals_.cancel();
   status_timer_.cancel();
-  // The backend goes first so its last objects are still delivered; the watchdog keeps running
-  // until the server has flushed.
+  // The backend goes first so its last objects are still delivered (after a record start or stop
+  // in flight has finished); the watchdog keeps running until the server has flushed.
+  server_->stop_deferred();
   if (backend_) backend_->stop();
   server_->stop([this] {
     watchdog_timer_.cancel();

@@ -273,7 +273,7 @@ void ClientSession::on_written(const boost::system::error_code& ec, std::size_t 
 }
 
 void ClientSession::start_read() {
-  if (state_ != State::kOpen || reading_) return;
+  if (state_ != State::kOpen || reading_ || awaiting_) return;
   if (congested_) {
     // Backpressure: a client that does not read its replies stops being read.
     read_paused_ = true;
@@ -298,7 +298,10 @@ void ClientSession::on_read(const boost::system::error_code& ec, std::size_t byt
     }
     return;
   }
-  std::string_view chunk(read_buffer_.data(), bytes);
+  consume(std::string_view(read_buffer_.data(), bytes));
+}
+
+void ClientSession::consume(std::string_view chunk) {
   while (!chunk.empty() && state_ == State::kOpen) {
     const std::size_t newline = chunk.find('\n');
     const std::size_t piece = newline == std::string_view::npos ? chunk.size() : newline;
@@ -324,6 +327,10 @@ void ClientSession::on_read(const boost::system::error_code& ec, std::size_t byt
       partial_.clear();
     }
     chunk.remove_prefix(newline + 1);
+    if (awaiting_) {
+      held_.assign(chunk);
+      return;
+    }
   }
   if (state_ != State::kOpen) return;
   if (!partial_.empty()) {
@@ -362,9 +369,25 @@ void ClientSession::handle_line(std::string_view line) {
     reply(proto::encode_request_error(request.error(), line), true);
     return;
   }
+  if (server_.deferred(*request)) {
+    awaiting_ = true;
+    server_.handle_deferred(shared_from_this(), std::move(*request));
+    return;
+  }
   std::string answer = server_.handle(*this, *request);
   const bool error = is_error_line(answer);
   reply(std::move(answer), error);
+}
+
+void ClientSession::deferred_reply(std::string line) {
+  if (!awaiting_) return;
+  awaiting_ = false;
+  if (state_ != State::kOpen) return;
+  const bool error = is_error_line(line);
+  reply(std::move(line), error);
+  const std::string held = std::move(held_);
+  held_.clear();
+  consume(held);
 }
 
 void ClientSession::finish(std::string farewell, double flush_s, CloseReason reason) {

@@ -71,6 +71,9 @@ class ClientSession : public std::enable_shared_from_this<ClientSession> {
 
   std::uint64_t id() const { return id_; }
   bool open() const { return state_ == State::kOpen; }
+  // The reply to a request the server ran off its thread (Server::handle_deferred); the requests
+  // that followed it were held and are handled now, so replies keep request order.
+  void deferred_reply(std::string line);
   const proto::WatchRequest& watch() const { return watch_; }
   bool watching() const { return watch_.enable && watching_; }
   void set_watch(const proto::WatchRequest& watch);
@@ -100,6 +103,7 @@ class ClientSession : public std::enable_shared_from_this<ClientSession> {
   void on_written(const boost::system::error_code& ec, std::size_t bytes);
   void start_read();
   void on_read(const boost::system::error_code& ec, std::size_t bytes);
+  void consume(std::string_view chunk);  // splits lines, handles them, reads on
   void handle_line(std::string_view line);
   void update_congestion();
   void arm_request_timer();
@@ -118,6 +122,8 @@ class ClientSession : public std::enable_shared_from_this<ClientSession> {
   std::string partial_;  // the unfinished line so far (≤ kMaxLineBytes)
   bool reading_ = false;
   bool read_paused_ = false;
+  bool awaiting_ = false;  // a deferred request's reply is outstanding: no reading, later lines held
+  std::string held_;       // what followed that request in its read
   asio::steady_timer request_timer_;
   std::uint64_t request_timer_generation_ = 0;
   bool request_timer_armed_ = false;

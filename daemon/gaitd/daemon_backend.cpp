@@ -216,10 +216,6 @@ void DaemonBackend::on_replayed_mark(const proto::MarkInfo& mark) {
 }
 
 void DaemonBackend::on_device_status(const DeviceStatus& status) {
-  {
-    std::lock_guard lock(mutex_);
-    device_states_[status.index] = status;
-  }
   if (sink_ != nullptr)
     sink_->publish(
         Event{proto::ServerClass::kDevice, "", proto::encode_device(device_state(status), now()), nullptr, {}});
@@ -309,18 +305,12 @@ void DaemonBackend::calibration_started(const std::vector<std::string>& streams,
   }
 }
 
-std::optional<DeviceStatus> DaemonBackend::calibration_done(const std::string& stream, bool ofi, bool ok) {
+void DaemonBackend::calibration_done(const std::string& stream, bool ofi, bool ok) {
   // A refusal (not at rest) is retried by the stream until it succeeds: still running.
-  if (!ok) return std::nullopt;
+  if (!ok) return;
   std::lock_guard lock(mutex_);
   calibrating_.erase({stream, ofi});
-  if (ofi) return std::nullopt;
-  auto it = descriptions_.find(stream);
-  if (it == descriptions_.end() || it->second.calibrated) return std::nullopt;
-  it->second.calibrated = true;
-  for (const auto& [index, status] : device_states_)
-    if (std::find(status.streams.begin(), status.streams.end(), stream) != status.streams.end()) return status;
-  return std::nullopt;
+  if (auto it = descriptions_.find(stream); !ofi && it != descriptions_.end()) it->second.calibrated = true;
 }
 
 void DaemonBackend::drain_events() {
@@ -362,9 +352,10 @@ void DaemonBackend::drain_events() {
                                  {},
                                  ofi,
                                  e.ok});
-            if (auto changed = calibration_done(name, ofi, e.ok))
-              sink_->publish(Event{
-                  proto::ServerClass::kDevice, "", proto::encode_device(device_state(*changed), now()), nullptr, {}});
+            // The CALIBRATION itself announces the change of `calibrated`: a DEVICE of its own, from
+            // this thread, would interleave with the device (or replay) thread's DEVICE objects in a
+            // different order on every replay.
+            calibration_done(name, ofi, e.ok);
           } else if constexpr (std::is_same_v<T, core::SampleEvent>) {
             const std::string name = stream_name(e.stream);
             sink_->publish(Event{proto::ServerClass::kSample, name, proto::encode_sample(e.sample, name), nullptr, {}});

@@ -52,10 +52,10 @@ class DaemonBackend final : public Backend, public DeviceObserver {
   std::vector<DeviceStatus> device_status() const;
   proto::DeviceState device_state(const DeviceStatus& status) const;
   // Client-started calibrations (busy while one of the same kind runs on a stream), and the
-  // `calibrated` flag DEVICE reports; calibration_done returns the device to republish, if any.
+  // `calibrated` flag DEVICE reports.
   std::optional<std::string> calibration_running(const DeviceManager::StreamFilter& select, bool ofi) const;
   void calibration_started(const std::vector<std::string>& streams, bool ofi);
-  std::optional<DeviceStatus> calibration_done(const std::string& stream, bool ofi, bool ok);
+  void calibration_done(const std::string& stream, bool ofi, bool ok);
 
   DaemonConfig config_;
   RunOptions options_;
@@ -65,13 +65,12 @@ class DaemonBackend final : public Backend, public DeviceObserver {
   std::unique_ptr<DeviceManager> devices_;
   std::unique_ptr<ReplaySource> replay_;
 
-  mutable std::mutex mutex_;          // streams_, descriptions_, calibrating_, device_states_
-  std::vector<std::string> streams_;  // by StreamId
-  std::vector<double> rates_;         // by StreamId
+  mutable std::mutex mutex_;                                      // streams_, descriptions_, calibrating_
+  std::vector<std::string> streams_;                              // by StreamId
+  std::vector<double> rates_;                                     // by StreamId
   std::map<std::string, proto::StreamDescription> descriptions_;  // DEVICE's streams[], by stream name
   // Calibrations a client started and whose CALIBRATION has not come yet: (stream, ofi).
   std::set<std::pair<std::string, bool>> calibrating_;
-  std::map<std::uint16_t, DeviceStatus> device_states_;
   std::uint32_t mark_id_ = 0;
   std::mutex calibrate_mutex_;  // one calibrate request at a time (checked, then posted)
 

@@ -146,6 +146,7 @@ Server::Server(asio::io_context& io, const ServerConfig& config, std::string soc
       stop_timer_(io) {}
 
 Server::~Server() {
+  stop_deferred();  // no job may reach the backend or a session after this
   stop_done_ = nullptr;
   accepting_events_.store(false);
   auto sessions = std::move(sessions_);
@@ -527,6 +528,28 @@ std::string Server::handle(ClientSession& session, const proto::Request& request
                         },
                     },
                     request.body);
+}
+
+bool Server::deferred(const proto::Request& request) const {
+  const auto* record = std::get_if<proto::RecordRequest>(&request.body);
+  return backend_ != nullptr && record != nullptr && record->action != proto::RecordAction::kStatus;
+}
+
+void Server::handle_deferred(std::shared_ptr<ClientSession> session, proto::Request request) {
+  asio::post(worker_, [this, weak = std::weak_ptr<ClientSession>(session), request = std::move(request)] {
+    std::string reply = worker_open_.load(std::memory_order_acquire)
+                            ? backend_->handle(request)
+                            : proto::encode_error(proto::ErrorCode::kFailed, "gaitd is stopping", request.id,
+                                                  proto::command_name(request.body));
+    asio::post(io_, [weak, reply = std::move(reply)]() mutable {
+      if (auto s = weak.lock()) s->deferred_reply(std::move(reply));
+    });
+  });
+}
+
+void Server::stop_deferred() {
+  worker_open_.store(false, std::memory_order_release);
+  worker_.join();
 }
 
 std::string Server::no_backend_reply(const proto::Request& request, const proto::RequestBody& body,

@@ -68,6 +68,15 @@ class Server final : public EventSink {
 
   // Server thread (called by sessions).
   std::string handle(ClientSession& session, const proto::Request& request);
+  // Requests whose backend work waits on the disk (record start and stop: a file created and
+  // synced, up to the recorder's 5 s bound) run on one worker thread, so the server thread never
+  // waits for them and other clients are not held up. The reply comes back on the server thread
+  // through ClientSession::deferred_reply.
+  bool deferred(const proto::Request& request) const;
+  void handle_deferred(std::shared_ptr<ClientSession> session, proto::Request request);
+  // Lets the job in flight finish and refuses later ones ("gaitd is stopping"); before the
+  // backend stops.
+  void stop_deferred();
   void session_closed(ClientSession& session, CloseReason reason, std::string_view detail);
   void watch_changed();
   const ServerConfig& config() const { return config_; }
@@ -114,6 +123,8 @@ class Server final : public EventSink {
   bool stopping_ = false;
   std::function<void()> stop_done_;
   asio::steady_timer stop_timer_;
+  asio::thread_pool worker_{1};  // deferred requests, one at a time
+  std::atomic<bool> worker_open_{true};
 
   // Backend → server hand-off.
   boost::lockfree::queue<Event*, boost::lockfree::fixed_sized<true>> events_{kEventQueueCapacity};

@@ -2,6 +2,7 @@
 // VERSION, every request, malformed input, bounds, slow clients, many clients, fd hygiene, the
 // socket file's life cycle and the graceful stop.
 #include <fstream>
+#include <future>
 #include <gmock/gmock.h>
 #include <sys/stat.h>
 
@@ -174,6 +175,34 @@ TEST_F(ServerTest, EveryRequestReachesTheBackendOrTheServer) {
   ASSERT_TRUE(c.request(R"({"cmd":"ping"})", "PONG"));
   // watch, stats and ping are the server's own; the rest went to the backend.
   EXPECT_EQ(backend.handled(), (std::vector<std::string>{"devices", "mark", "calibrate", "record"}));
+  backend.stop();
+}
+
+TEST_F(ServerTest, ARecordRequestWaitingOnTheDiskHoldsUpNoOtherClient) {
+  // record start/stop may wait on the disk (a file created and synced): it runs off the server
+  // thread. While it is held, another client is served; the requester's later requests wait for
+  // its reply, so replies stay in request order.
+  ScriptedBackend backend(kStreams);
+  std::promise<void> release;
+  std::shared_future<void> released = release.get_future().share();
+  backend.while_recording = [released] { released.wait(); };
+  start(&backend);
+  ASSERT_TRUE(backend.start(server_->server()));
+  LineClient a = connect();
+  LineClient b = connect();
+  ASSERT_TRUE(a.send("{\"cmd\":\"record\",\"action\":\"start\",\"id\":1}\n{\"cmd\":\"ping\",\"id\":2}\n"));
+  ASSERT_TRUE(eventually([&] { return !backend.handled().empty(); }));
+  EXPECT_TRUE(b.request(R"({"cmd":"ping"})", "PONG")) << "the server thread waited for a's record start";
+  auto devices = b.request(R"({"cmd":"devices"})", "DEVICES");
+  EXPECT_TRUE(devices);
+  release.set_value();
+  auto first = a.read_json();
+  auto second = a.read_json();
+  ASSERT_TRUE(first && second);
+  EXPECT_EQ((*first)["class"], "RECORD") << first->dump();
+  EXPECT_EQ((*first)["id"], 1);
+  EXPECT_EQ((*second)["class"], "PONG") << second->dump();
+  EXPECT_EQ((*second)["id"], 2);
   backend.stop();
 }
 

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fcntl.h>
 #include <filesystem>
+#include <functional>
 #include <gtest/gtest.h>
 #include <mutex>
 #include <netinet/in.h>
@@ -202,7 +203,21 @@ class ScriptedBackend final : public Backend {
   }
   void stop() override { sink_.store(nullptr); }
 
+  // Runs inside a record start/stop, before its reply: a test can hold the request there.
+  std::function<void()> while_recording;
+
   std::string handle(const proto::Request& request) override {
+    if (std::holds_alternative<proto::RecordRequest>(request.body) && while_recording) {
+      {
+        const std::lock_guard lock(mutex_);
+        handled_.push_back("record");
+      }
+      while_recording();
+      proto::RecordState r;
+      r.status = proto::RecordStatus::kRecording;
+      r.name = "trial";
+      return proto::encode_record(r, request.id, std::nullopt);
+    }
     const std::lock_guard lock(mutex_);
     handled_.push_back(std::string(proto::command_name(request.body)));
     if (std::holds_alternative<proto::DevicesRequest>(request.body)) {
