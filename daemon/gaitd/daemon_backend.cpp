@@ -1,5 +1,6 @@
 #include "daemon/gaitd/daemon_backend.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -243,7 +244,10 @@ proto::DeviceState DaemonBackend::device_state(const DeviceStatus& s) const {
   const bool failed =
       s.state == DeviceState::kLost || s.state == DeviceState::kReconnecting || s.state == DeviceState::kStopped;
   if (failed) d.message = s.last_error;
-  if (s.state == DeviceState::kReconnecting) d.retry_in = static_cast<double>(s.retry_in_ns) * 1e-9;
+  // What is left of the wait when the object is built (DEVICES may ask long after the change).
+  if (s.state == DeviceState::kReconnecting)
+    d.retry_in =
+        static_cast<double>(std::max<std::int64_t>(0, s.retry_at_ns - core::SteadyClock::instance().now_ns())) * 1e-9;
   d.reconnects = s.connects > 0 ? static_cast<std::uint32_t>(s.connects - 1) : 0;
   std::lock_guard lock(mutex_);
   for (const std::string& name : s.streams) {

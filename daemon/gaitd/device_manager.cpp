@@ -229,7 +229,7 @@ void DeviceManager::run(Device& device) {
       std::lock_guard lock(device.mutex);
       device.status.state = state;
       if (!error.empty()) device.status.last_error = error;
-      device.status.retry_in_ns = retry_in_ns;
+      device.status.retry_at_ns = retry_in_ns > 0 ? clock_.now_ns() + retry_in_ns : 0;
       copy = device.status;
     }
     // Every change is in the log too: a device that cannot start must not be visible only to

@@ -40,7 +40,7 @@ struct DeviceStatus {
   drivers::DecodeStats stats;
   std::vector<std::string> streams;
   std::string last_error;        // why it was lost / is reconnecting (cleared when a port opens)
-  std::int64_t retry_in_ns = 0;  // kReconnecting: the wait before the next attempt
+  std::int64_t retry_at_ns = 0;  // kReconnecting: when the next attempt starts (the manager's clock)
   std::uint64_t connects = 0;    // successful handshakes
   std::uint64_t bytes_in = 0, bytes_out = 0;
   std::uint64_t dropped_samples = 0;  // ring full
