@@ -487,6 +487,22 @@ std::string port_problem(const std::string& port) {
   return "must be a device path (/dev/…), auto, usb:VID:PID[:SERIAL] or emulate:SCENARIO (got \"" + port + "\")";
 }
 
+// What two spellings of one port have in common: a path with its symlinks (/dev/serial/by-id/…)
+// and redundant separators resolved, hexadecimal USB ids in one case (the serial stays as written).
+std::string port_identity(const std::string& port) {
+  if (port.front() == '/') {
+    std::error_code ec;
+    const auto resolved = std::filesystem::weakly_canonical(port, ec);
+    return ec ? std::filesystem::path(port).lexically_normal().string() : resolved.string();
+  }
+  if (port.rfind("usb:", 0) == 0) {
+    std::string id = port.substr(0, 13);  // "usb:VID:PID", validated by port_problem
+    std::transform(id.begin(), id.end(), id.begin(), [](unsigned char c) { return std::tolower(c); });
+    return id + port.substr(13);
+  }
+  return port;
+}
+
 bool valid_name(std::string_view s) {
   return !s.empty() && s.size() <= 64 && std::all_of(s.begin(), s.end(), [](char c) {
     return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
@@ -618,7 +634,7 @@ DaemonConfig parse_config(std::string_view text, const std::string& source) {
         throw ConfigError(position(source, *t.get("name")) + ": " + prefix + ".name: \"" + d.name +
                           "\" is used by another device");
       // Two devices cannot share one serial line; "auto" and emulators may repeat.
-      if (d.port != "auto" && d.port.rfind("emulate:", 0) != 0 && !ports.insert(d.port).second)
+      if (d.port != "auto" && d.port.rfind("emulate:", 0) != 0 && !ports.insert(port_identity(d.port)).second)
         throw ConfigError(position(source, *t.get("port")) + ": " + prefix + ".port: \"" + d.port +
                           "\" is used by another device");
       config.devices.push_back(std::move(d));

@@ -457,6 +457,16 @@ TEST(Config, DevicesMustNotCollide) {
   EXPECT_THAT(error_of("[[device]]\ndriver = \"shimmer3\"\nport = \"/dev/rfcomm0\"\n"
                        "[[device]]\ndriver = \"shimmer3\"\nport = \"/dev/rfcomm0\"\n"),
               HasSubstr("device[1].port: \"/dev/rfcomm0\" is used by another device"));
+  // Two spellings of one port are one port.
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"shimmer3\"\nport = \"/dev/ttyUSB0\"\n"
+                       "[[device]]\ndriver = \"shimmer3\"\nport = \"/dev//ttyUSB0\"\n"),
+              HasSubstr("device[1].port: \"/dev//ttyUSB0\" is used by another device"));
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"xsens-mti\"\nport = \"usb:2639:D38B\"\n"
+                       "[[device]]\ndriver = \"xsens-mti\"\nport = \"usb:2639:d38b\"\n"),
+              HasSubstr("device[1].port"));
+  EXPECT_EQ(error_of("[[device]]\ndriver = \"xsens-mti\"\nport = \"usb:2639:d38b:A1\"\n"
+                     "[[device]]\ndriver = \"xsens-mti\"\nport = \"usb:2639:d38b:A2\"\n"),
+            "");
   // Emulators and auto-detection may repeat.
   EXPECT_EQ(parse("[[device]]\ndriver = \"shimmer3\"\nport = \"emulate:walk\"\n"
                   "[[device]]\ndriver = \"shimmer3\"\nport = \"emulate:walk\"\n")
@@ -535,6 +545,16 @@ TEST_F(ConfigFileTest, OnlyRegularFilesOfSaneSizeAreRead) {
   } catch (const ConfigFileError& e) {
     EXPECT_THAT(e.what(), HasSubstr("larger than the 1 MiB"));
   }
+}
+
+TEST_F(ConfigFileTest, APortAndASymlinkToItAreOnePort) {
+  // As /dev/serial/by-id/… links name /dev/ttyUSBn.
+  const auto tty = dir_ / "ttyUSB7";
+  std::ofstream(tty) << "";
+  std::filesystem::create_symlink(tty, dir_ / "by-id-xsens");
+  EXPECT_THAT(error_of("[[device]]\ndriver = \"xsens-mti\"\nport = \"" + tty.string() +
+                       "\"\n[[device]]\ndriver = \"xsens-mti\"\nport = \"" + (dir_ / "by-id-xsens").string() + "\"\n"),
+              HasSubstr("device[1].port"));
 }
 
 TEST_F(ConfigFileTest, ShippedExampleParses) {
