@@ -124,6 +124,7 @@ std::string event_line(const Json& o) {
       s += " streams " + names;
     }
     if (const std::string message = str(o, "message"); !message.empty()) s += " — " + message;
+    if (const auto retry = num(o, "retry_in")) s += fmt(" (next attempt in %.1f s)", *retry);
     return s;
   }
   if (cls == "CALIBRATION") {
@@ -168,10 +169,13 @@ std::string devices_table(const Json& reply) {
         if (!st.is_object()) continue;
         streams += (streams.empty() ? "" : ", ") + str(st, "stream");
         if (const auto rate = num(st, "rate")) streams += fmt(" @%g Hz", *rate);
+        if (const std::string sensor = str(st, "sensor"); !sensor.empty()) streams += " " + sensor;
+        if (st.contains("calibrated")) streams += st.value("calibrated", false) ? " (calibrated)" : " (uncalibrated)";
       }
     out += "\n" + pad(str(d, "device", "?"), 22) + pad(str(d, "driver"), 11) + pad(str(d, "port"), 24) +
            pad(str(d, "state", "?"), 14) + (streams.empty() ? "-" : streams);
     if (const std::string message = str(d, "message"); !message.empty()) out += "\n    " + message;
+    if (const auto retry = num(d, "retry_in")) out += fmt("\n    next attempt in %.1f s", *retry);
   }
   if (const auto omitted = num(reply, "omitted")) out += fmt("\n(%.0f more devices not listed)", *omitted);
   return out;

@@ -1,4 +1,4 @@
-// fanout_floor [--clients 50] [--rounds 200] [--bytes 1500] [--period-ms 20] [--epoll]
+// fanout_floor [--clients 50] [--rounds 200] [--bytes 1500] [--period-ms 20] [--epoll | --no-readers]
 // The machine's floor under daemon_bench's all-watcher latency (docs/PERFORMANCE.md): one thread
 // writes a line of `bytes` to each of `clients` Unix stream sockets in turn, as gaitd's server
 // thread does with a DISTANCE, and the clients (a thread each, or with --epoll one thread reading
@@ -6,7 +6,9 @@
 // the kernel's send and wake-up and the scheduler sharing the cores between the sender and the
 // readers. Reports the latency from the start of the round (one clock read before the first write)
 // to each read, over all clients, for the first and for the last client, and the sender's own time
-// per round (the last write's return), in the key=value form of daemon_bench.
+// per round (the last write's return), in the key=value form of daemon_bench. --no-readers: nobody
+// waits on the sockets (the sender drains them after each round, untimed), so the round is the
+// sends alone, without a wake-up; with the default run it splits the floor into both.
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -62,6 +64,7 @@ int main(int argc, char** argv) {
   std::size_t line_bytes = 1500;
   double period_ms = 20.0;
   bool epoll = false;
+  bool no_readers = false;
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
     const bool has_value = i + 1 < argc;
@@ -73,12 +76,20 @@ int main(int argc, char** argv) {
       line_bytes = static_cast<std::size_t>(std::atol(argv[++i]));
     else if (a == "--period-ms" && has_value)
       period_ms = std::atof(argv[++i]);
+    else if (a == "--no-readers")
+      no_readers = true;
     else if (a == "--epoll")
       epoll = true;
     else {
-      std::fprintf(stderr, "usage: fanout_floor [--clients N] [--rounds R] [--bytes B] [--period-ms MS] [--epoll]\n");
+      std::fprintf(stderr,
+                   "usage: fanout_floor [--clients N] [--rounds R] [--bytes B] [--period-ms MS] [--epoll | "
+                   "--no-readers]\n");
       return 2;
     }
+  }
+  if (epoll && no_readers) {
+    std::fprintf(stderr, "fanout_floor: --epoll and --no-readers exclude each other\n");
+    return 2;
   }
   if (clients < 1 || rounds < 1 || line_bytes < 1 || period_ms <= 0) {
     std::fprintf(stderr, "fanout_floor: every value must be positive\n");
@@ -121,7 +132,7 @@ int main(int argc, char** argv) {
         }
       }
     });
-  } else {
+  } else if (!no_readers) {
     for (Client& c : cs)
       readers.emplace_back([&c, line_bytes] {
         while (c.read_once(line_bytes)) {
@@ -148,11 +159,22 @@ int main(int argc, char** argv) {
       }
     }
     sender_us.push_back(1e-3 * static_cast<double>(mono_ns() - t0));
+    if (no_readers)
+      for (Client& c : cs)
+        while (c.bytes / line_bytes < static_cast<std::size_t>(r) + 1 && c.read_once(line_bytes)) {
+        }
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   for (Client& c : cs) ::shutdown(c.server_fd, SHUT_WR);  // the readers see EOF
   for (std::thread& t : readers) t.join();
   if (failed) return 1;
+  if (no_readers) {
+    std::printf("clients=%d rounds=%d bytes=%zu no_readers=1 cores=%u\n", clients, rounds, line_bytes,
+                std::thread::hardware_concurrency());
+    report("sender_round_us", sender_us);
+    std::printf("send_us p50=%.2f\n", percentile(sender_us, 50) / clients);
+    return 0;
+  }
 
   std::vector<double> all, first, last;
   for (int r = 0; r < rounds; ++r) {

@@ -58,7 +58,15 @@ TEST(GaitctlFormat, EventLines) {
   EXPECT_THAT(gaitctl::event_line(Json::parse(R"({"class":"MARK","label":"go","streams":["a","b"]})")),
               HasSubstr("# mark 'go' on a, b"));
   EXPECT_EQ(gaitctl::event_line(Json::parse(R"({"class":"WATCH"})")), "");
+  EXPECT_THAT(gaitctl::event_line(Json::parse(
+                  R"({"class":"DEVICE","device":"mti-1","state":"reconnecting","message":"gone","retry_in":2})")),
+              HasSubstr("reconnecting — gone (next attempt in 2.0 s)"));
   EXPECT_THAT(gaitctl::devices_table(Json::parse(R"({"class":"DEVICES","devices":[]})")), HasSubstr("no devices"));
+  const std::string table = gaitctl::devices_table(Json::parse(
+      R"({"class":"DEVICES","devices":[{"class":"DEVICE","device":"s","state":"streaming","streams":[{"stream":"s/accel_ln","sensor":"KXRB5-2042","rate":512,"calibrated":true}]},)"
+      R"({"class":"DEVICE","device":"m","state":"reconnecting","message":"no such device","retry_in":0.5}]})"));
+  EXPECT_THAT(table, HasSubstr("s/accel_ln @512 Hz KXRB5-2042 (calibrated)"));
+  EXPECT_THAT(table, HasSubstr("no such device\n    next attempt in 0.5 s"));
   EXPECT_THAT(
       gaitctl::stats_table(Json::parse(
           R"({"class":"STATS","uptime":2.5,"devices":[{"device":"d1","frames":10,"bad_frames":1,"bad_length":2}],"clients":[{"client":3,"self":true}]})")),
