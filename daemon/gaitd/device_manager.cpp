@@ -222,7 +222,8 @@ Expected<std::unique_ptr<drivers::Transport>> open_path(const std::string& path,
 
 void DeviceManager::run(Device& device) {
   const auto log = component_logger(device.config.driver == "xsens-mti" ? "xsens" : device.config.driver);
-  std::string logged_error;
+  std::string logged_error;        // the last failure logged as a warning
+  bool retry_unannounced = false;  // the next "reconnecting" line goes out at info
   const auto set_state = [&](DeviceState state, const std::string& error = {}, std::int64_t retry_in_ns = 0) {
     DeviceStatus copy;
     {
@@ -233,20 +234,26 @@ void DeviceManager::run(Device& device) {
       copy = device.status;
     }
     // Every change is in the log too: a device that cannot start must not be visible only to
-    // clients. A retry that fails as the last one did says so in one short line.
+    // clients. A retry that fails as the last one did is a debug line, so an absent device
+    // (port = "auto", nothing plugged in) does not fill the journal.
+    bool warned = false;
     if (state == DeviceState::kLost || (state == DeviceState::kReconnecting && copy.last_error != logged_error)) {
       log->warn("{}: {} ({}): {}", copy.name, state == DeviceState::kLost ? "lost" : "failed", copy.port,
                 copy.last_error);
       logged_error = copy.last_error;
+      warned = true;
     }
     if (state == DeviceState::kReconnecting) {
-      log->info("{}: reconnecting in {:.2f} s", copy.name, static_cast<double>(retry_in_ns) * 1e-9);
+      log->log(warned || retry_unannounced ? spdlog::level::info : spdlog::level::debug, "{}: reconnecting in {:.2f} s",
+               copy.name, static_cast<double>(retry_in_ns) * 1e-9);
+      retry_unannounced = false;
     } else if (state == DeviceState::kStreaming) {
       log->info("{}: streaming on {}", copy.name, copy.path);
       logged_error.clear();
     } else if (state != DeviceState::kLost) {
       log->debug("{}: {}", copy.name, device_state_name(state));
     }
+    if (state == DeviceState::kLost) retry_unannounced = true;
     observer_.on_device_status(copy);
   };
   const auto wait_for = [&](std::int64_t ns) {
