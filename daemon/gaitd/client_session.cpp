@@ -109,7 +109,6 @@ bool ClientSession::wants(const Event& event) const {
 
 void ClientSession::deliver(const Event& event, const std::shared_ptr<const std::string>& line,
                             const std::shared_ptr<const std::string>& profile_line) {
-  if (!wants(event)) return;
   if (requested(event) && event.calibration_ok) pending_calibrations_.erase(event.stream);
   if (event.cls == proto::ServerClass::kSample && watch_.sample_decimation > 1) {
     auto it = sample_counts_.find(event.stream);

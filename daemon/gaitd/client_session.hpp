@@ -57,7 +57,8 @@ class ClientSession : public std::enable_shared_from_this<ClientSession> {
   // Sends VERSION and starts reading.
   void start();
 
-  // A watch object for this client if its watch selects it. `line` is shared by every client;
+  // A watch object for this client, which the caller has checked it wants() (the server's
+  // dispatch does, once per client and object). `line` is shared by every client;
   // `profile_line` re-encodes a SEGMENT with this client's profile decimation (may be null).
   void deliver(const Event& event, const std::shared_ptr<const std::string>& line,
                const std::shared_ptr<const std::string>& profile_line);
