@@ -3,8 +3,10 @@
 // manager, pipeline host, recorder and replay source. App owns one Backend (or none: then gaitd
 // serves VERSION, ping, stats and an empty device list).
 //
-// Threads: start(), stop(), handle() and the snapshot calls run on the server thread. The backend
-// publishes from its own threads through EventSink, which is thread-safe and never blocks.
+// Threads: start(), stop(), handle() and the snapshot calls run on the server thread, except
+// handle() for record start and stop, which runs on the server's worker thread (it may wait on the
+// disk; Server::handle_deferred), one at a time. The backend publishes from its own threads
+// through EventSink, which is thread-safe and never blocks.
 #include <cstddef>
 #include <memory>
 #include <optional>
@@ -82,7 +84,7 @@ class Backend {
   virtual void stop() = 0;
   // devices, mark, calibrate and record requests (watch, stats and ping are the server's): the
   // one reply line for the client, an ERROR line (proto::encode_error) on failure. Must not block
-  // for long: it runs on the server thread.
+  // for long (record start and stop excepted: they run on the worker thread).
   virtual std::string handle(const proto::Request& request) = 0;
   // Names of the streams that exist now (WATCH "matched", mark/calibrate selection).
   virtual std::vector<std::string> stream_names() const = 0;

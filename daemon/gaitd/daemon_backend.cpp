@@ -397,8 +397,7 @@ std::string DaemonBackend::handle(const proto::Request& request) {
             return error_reply(proto::ErrorCode::kFailed, "a replay takes its calibrations from the capture", request);
           const auto selected = [&](std::string_view s) { return body.streams.matches(s); };
           // A second request would silently restart the first one's window: refuse it instead.
-          // The lock is held over the post so that two clients cannot both start one.
-          std::lock_guard lock(calibrate_mutex_);
+          // (Requests other than record run one at a time on the server thread.)
           if (auto running = calibration_running(selected, body.ofi))
             return error_reply(
                 proto::ErrorCode::kBusy,

@@ -72,7 +72,6 @@ class DaemonBackend final : public Backend, public DeviceObserver {
   // Calibrations a client started and whose CALIBRATION has not come yet: (stream, ofi).
   std::set<std::pair<std::string, bool>> calibrating_;
   std::uint32_t mark_id_ = 0;
-  std::mutex calibrate_mutex_;  // one calibrate request at a time (checked, then posted)
 
   // Pipeline thread only.
   std::map<core::StreamId, std::shared_ptr<SegmentProfileData>> pending_profiles_;
