@@ -199,14 +199,6 @@ std::string format_hz(double hz) {
   std::snprintf(buffer, sizeof buffer, "%g Hz", hz);
   return buffer;
 }
-bool mtdata2_rate(double rate) {
-  const double whole = std::round(rate);
-  return whole == rate && whole >= 1 && whole <= 400 && 400 % static_cast<int>(whole) == 0;
-}
-bool legacy_rate(double rate) {
-  const double period = std::round(115200.0 / rate);  // units of 1/115200 s (xbus.md §2 SetPeriod)
-  return period >= 225 && period <= 65535;
-}
 constexpr const char* kMtdata2Rates =
     "rates that divide 400 Hz (1, 2, 4, 5, 8, 10, 16, 20, 25, 40, 50, 80, 100, 200, 400)";
 }  // namespace

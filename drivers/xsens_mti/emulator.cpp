@@ -17,8 +17,6 @@ namespace {
 constexpr std::int64_t kWakeUpWindowNs = 500'000'000;  // xbus.md §2 WakeUp: ack within 500 ms
 constexpr std::uint32_t kDayTicks = 864000000;         // MTi-10/100 SampleTimeFine wrap (xbus.md §3)
 constexpr std::size_t kMaxQueuedCommands = 64;         // the device's receive buffer, in messages
-constexpr std::uint16_t kMinPeriod = 225;              // 512 Hz (xbus.md §2 SetPeriod)
-constexpr std::uint32_t kMaxInertialHz = 400;          // [LLCP] Table 16
 constexpr std::uint32_t kMaxMagHz = 100;
 constexpr std::uint32_t kMaxTemperatureHz = 1;
 constexpr double kTemperature = 25.0;    // °C, constant
@@ -94,14 +92,9 @@ std::unique_ptr<XsensEmulator> XsensEmulator::create(const EmulatorConfig& confi
   double rate = 100.0;
   if (config.rate_hz > 0.0) {
     rate = config.rate_hz;
-    if (model == Model::kLegacy) {
-      const double period = std::round(115200.0 / rate);
-      if (period < kMinPeriod || period > 65535) return fail("legacy MTi rate must be within 1.76–512 Hz");
-    } else {
-      const double r = std::round(rate);
-      if (r != rate || r < 1 || r > kMaxInertialHz || kMaxInertialHz % static_cast<std::uint32_t>(r) != 0)
-        return fail("MTi-100 rate must divide 400 Hz (1, 2, 4, 5, 8, 10, 16, 20, 25, 40, 50, 80, 100, 200, 400)");
-    }
+    if (model == Model::kLegacy && !legacy_rate(rate)) return fail("legacy MTi rate must be within 1.76–512 Hz");
+    if (model != Model::kLegacy && !mtdata2_rate(rate))
+      return fail("MTi-100 rate must divide 400 Hz (1, 2, 4, 5, 8, 10, 16, 20, 25, 40, 50, 80, 100, 200, 400)");
   }
   auto scenario = core::sim::Scenario::parse(config.scenario, config.seed);
   if (!scenario) return fail(scenario.error().message);

@@ -1,6 +1,7 @@
 #pragma once
 // Xbus framing constants, message ids, error codes and the frame builder (docs/reference/xbus.md
 // §1–§2). Pure: no I/O, no clock.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -18,6 +19,21 @@ inline constexpr std::size_t kMaxPayload = 8185;
 inline constexpr std::size_t kStandardOverhead = 5;  // preamble, BID, MID, LEN, checksum
 inline constexpr std::size_t kExtendedOverhead = 7;  // … plus the two EXT LEN bytes
 inline constexpr std::size_t kMaxFrame = kMaxPayload + kExtendedOverhead;
+
+// The output rates each generation can run at, shared by the driver, its configuration check and
+// the emulator. MTData2: a divisor of 400 Hz ([LLCP] Table 16). Legacy MTData: SetPeriod in units
+// of 1/115200 s, 225 (512 Hz) to 65535 (1.76 Hz) (xbus.md §2).
+inline constexpr std::uint32_t kMaxInertialHz = 400;
+inline constexpr std::uint16_t kMinPeriod = 225;
+inline bool mtdata2_rate(double hz) {
+  const double whole = std::round(hz);
+  return whole == hz && whole >= 1 && whole <= kMaxInertialHz &&
+         kMaxInertialHz % static_cast<std::uint32_t>(whole) == 0;
+}
+inline bool legacy_rate(double hz) {
+  const double period = std::round(115200.0 / hz);
+  return period >= kMinPeriod && period <= 65535;
+}
 
 // Message ids (xbus.md §2). A Req and its Set share one id; the reply is id + 1.
 namespace mid {
