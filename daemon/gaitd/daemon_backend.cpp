@@ -187,12 +187,8 @@ std::string DaemonBackend::stream_name(core::StreamId id) const {
 void DaemonBackend::on_stream_added(core::StreamId id, const core::StreamInfo& info) {
   {
     std::lock_guard lock(mutex_);
-    if (streams_.size() <= id) {
-      streams_.resize(id + 1u);
-      rates_.resize(id + 1u);
-    }
+    if (streams_.size() <= id) streams_.resize(id + 1u);
     streams_[id] = info.name;
-    rates_[id] = info.accel.rate_hz;
     proto::StreamDescription& d = descriptions_[info.name];
     d.name = info.name;
     d.sensor = info.accel.model;

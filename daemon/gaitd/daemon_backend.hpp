@@ -67,7 +67,6 @@ class DaemonBackend final : public Backend, public DeviceObserver {
 
   mutable std::mutex mutex_;                                      // streams_, descriptions_, calibrating_
   std::vector<std::string> streams_;                              // by StreamId
-  std::vector<double> rates_;                                     // by StreamId
   std::map<std::string, proto::StreamDescription> descriptions_;  // DEVICE's streams[], by stream name
   // Calibrations a client started and whose CALIBRATION has not come yet: (stream, ofi).
   std::set<std::pair<std::string, bool>> calibrating_;
