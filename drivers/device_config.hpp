@@ -37,6 +37,9 @@ struct SessionOptions {
   // The port or file the bytes come from, as the live driver saw it (capture metadata): devices that
   // do not report a serial derive their id from it (Shimmer3 BtStream), so a replay names streams alike.
   std::string source;
+  // Whether the host times given with the bytes are when they arrived (live, a capture) or made up
+  // (a raw file, read as if at the line rate): only a real clock may overrule a device's timestamp.
+  bool host_clock = true;
   // Shimmer3: the inquiry response as the device sent it (with or without the leading FF ack).
   std::vector<std::uint8_t> shimmer_inquiry;
   std::string shimmer_imu = "lsm303dlhc";      // "lsm303dlhc" | "lsm303ahtr"

@@ -14,6 +14,7 @@ Expected<std::unique_ptr<RawFileFeed>> RawFileFeed::open(const std::string& path
   feed->path_ = path == "-" ? "<stdin>" : path;
   feed->driver_ = driver;
   feed->options_ = std::move(options);
+  feed->options_.host_clock = false;  // next_record() makes the times up from the byte count
   if (path == "-") {
     feed->file_ = stdin;
   } else {

@@ -200,6 +200,15 @@ void TimestampUnwrapper::reset() {
   have_prev_ = false;
   restart_ = false;
   held_ = false;
+  prev_host_ns_ = 0;
+  contradicted_ = 0;
+}
+
+bool TimestampUnwrapper::contradicted(std::uint64_t d, std::int64_t host_ns) const {
+  if (host_ns <= 0 || prev_host_ns_ <= 0 || 2 * d <= modulus_) return false;
+  const double claimed_s = static_cast<double>(d) / kTicksPerSecond;
+  const double elapsed_s = static_cast<double>(std::max<std::int64_t>(host_ns - prev_host_ns_, 0)) * 1e-9;
+  return claimed_s - elapsed_s > static_cast<double>(modulus_ / 2) / kTicksPerSecond;
 }
 
 std::uint64_t TimestampUnwrapper::reorder_window() const {
@@ -219,7 +228,7 @@ bool TimestampUnwrapper::invalid_zero(std::uint32_t raw, std::uint64_t d) const 
   return prev_raw_ < modulus_ - static_cast<std::uint64_t>(kTicksPerSecond);
 }
 
-TimestampUnwrapper::Step TimestampUnwrapper::push(std::uint32_t raw) {
+TimestampUnwrapper::Step TimestampUnwrapper::push(std::uint32_t raw, std::int64_t host_ns) {
   raw &= static_cast<std::uint32_t>(modulus_ - 1);
   Step step;
   if (held_) {
@@ -238,21 +247,21 @@ TimestampUnwrapper::Step TimestampUnwrapper::push(std::uint32_t raw) {
       step.held = Step::Held::kDrop;
     } else {
       step.held = Step::Held::kRelease;
-      step.held_result = accept(held_raw_, held_d_);
+      step.held_result = accept(held_raw_, held_d_, held_host_ns_);
     }
   }
-  step.current = classify(raw);
+  step.current = classify(raw, host_ns);
   return step;
 }
 
 bool TimestampUnwrapper::release_held(Result& result) {
   if (!held_) return false;
   held_ = false;
-  result = accept(held_raw_, held_d_);
+  result = accept(held_raw_, held_d_, held_host_ns_);
   return true;
 }
 
-TimestampUnwrapper::Result TimestampUnwrapper::accept(std::uint32_t raw, std::uint64_t d) {
+TimestampUnwrapper::Result TimestampUnwrapper::accept(std::uint32_t raw, std::uint64_t d, std::int64_t host_ns) {
   const std::uint64_t steps = steps_of(d);
   if (verify_ && period_ != 0) {
     const std::uint64_t grid = steps * period_;
@@ -265,17 +274,21 @@ TimestampUnwrapper::Result TimestampUnwrapper::accept(std::uint32_t raw, std::ui
   }
   prev_ticks_ += d;
   prev_raw_ = raw;
+  if (host_ns > 0) prev_host_ns_ = host_ns;
+  contradicted_ = 0;
   const std::uint64_t lost = steps > 1 ? steps - 1 : 0;
   return {Kind::kForward, prev_ticks_, static_cast<std::uint32_t>(std::min<std::uint64_t>(lost, UINT32_MAX))};
 }
 
-TimestampUnwrapper::Result TimestampUnwrapper::classify(std::uint32_t raw) {
+TimestampUnwrapper::Result TimestampUnwrapper::classify(std::uint32_t raw, std::int64_t host_ns) {
   if (!have_prev_) {
     // A stream may open on any value, zero included: nothing precedes it to contradict it.
     have_prev_ = true;
     restart_ = false;
     prev_raw_ = raw;
     prev_ticks_ = raw;
+    prev_host_ns_ = host_ns;
+    contradicted_ = 0;
     first_ = raw;
     return {Kind::kFirst, raw, 0};
   }
@@ -288,6 +301,7 @@ TimestampUnwrapper::Result TimestampUnwrapper::classify(std::uint32_t raw) {
     restart_ = false;
     prev_ticks_ += d == 0 ? std::max<std::uint64_t>(period_, 1) : d;
     prev_raw_ = raw;
+    if (host_ns > 0) prev_host_ns_ = host_ns;
     return {Kind::kForward, prev_ticks_, 0};
   }
   if (d == 0) return {Kind::kDuplicate, prev_ticks_, 0};
@@ -295,6 +309,15 @@ TimestampUnwrapper::Result TimestampUnwrapper::classify(std::uint32_t raw) {
   // the samples already published, so it is dropped and counted.
   const std::uint64_t w = reorder_window();
   if (w != 0 && modulus_ - d <= w) return {Kind::kReordered, prev_ticks_, 0};
+  if (contradicted(d, host_ns)) {
+    if (++contradicted_ <= kMaxContradicted) return {Kind::kContradicted, prev_ticks_, 0};
+    // The counter went back and stayed back: a new run, continuing the timeline by one period.
+    contradicted_ = 0;
+    prev_ticks_ += std::max<std::uint64_t>(period_, 1);
+    prev_raw_ = raw;
+    prev_host_ns_ = host_ns;
+    return {Kind::kForward, prev_ticks_, 0};
+  }
   const std::uint64_t steps = steps_of(d);
   // Less than half a period after the last sample: the firmware cannot have taken it; a repeat or
   // a damaged timestamp in the same sample slot.
@@ -305,9 +328,10 @@ TimestampUnwrapper::Result TimestampUnwrapper::classify(std::uint32_t raw) {
     held_ = true;
     held_raw_ = raw;
     held_d_ = d;
+    held_host_ns_ = host_ns;
     return {Kind::kHeld, prev_ticks_ + d, static_cast<std::uint32_t>(std::min<std::uint64_t>(steps, UINT32_MAX))};
   }
-  return accept(raw, d);
+  return accept(raw, d, host_ns);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -117,7 +117,9 @@ core::IntrinsicCalibration default_calibration(CalSensor sensor, ImuGeneration i
 // stays a wrap.
 class TimestampUnwrapper {
  public:
-  enum class Kind : std::uint8_t { kFirst, kForward, kDuplicate, kReordered, kInvalidZero, kHeld };
+  // kContradicted: a step of more than half the counter range that the host clock says cannot have
+  // passed — a packet more than the reorder window late, or a damaged timestamp (see push()).
+  enum class Kind : std::uint8_t { kFirst, kForward, kDuplicate, kReordered, kInvalidZero, kHeld, kContradicted };
   struct Result {
     Kind kind = Kind::kFirst;
     std::uint64_t ticks = 0;  // unwrapped
@@ -140,9 +142,17 @@ class TimestampUnwrapper {
   // The stream restarted (START_STREAMING): the next sample is accepted as is, without loss.
   void restart() { restart_ = true; }
   void reset();
-  Step push(std::uint32_t raw);
+  // `host_ns`: when the packet's bytes reached the host, 0 when no real clock is known (a raw file).
+  // The counter's own rule reads a packet more than the reorder window late as a wrap (shimmer3.md
+  // §2: a 2-byte counter wraps every 2 s). A real clock can see that: a forward step longer than
+  // the host's elapsed time plus half the counter range (1 s on a 2-byte counter; more than any
+  // buffering between device and host) did not happen. Such a packet is dropped and counted
+  // (kContradicted); after kMaxContradicted in a row the counter itself went back (a device reset
+  // without START_STREAMING) and the next packet opens a new run, without a loss claim.
+  Step push(std::uint32_t raw, std::int64_t host_ns = 0);
+  static constexpr std::uint32_t kMaxContradicted = 64;
   // Without verification every push decides at once.
-  Result next(std::uint32_t raw) { return push(raw).current; }
+  Result next(std::uint32_t raw, std::int64_t host_ns = 0) { return push(raw, host_ns).current; }
   // End of input: a held packet is released (nothing contradicts it any more). False if none.
   bool release_held(Result& result);
 
@@ -153,8 +163,9 @@ class TimestampUnwrapper {
   std::uint64_t reorder_window() const;
 
  private:
-  Result classify(std::uint32_t raw);
-  Result accept(std::uint32_t raw, std::uint64_t d);
+  Result classify(std::uint32_t raw, std::int64_t host_ns);
+  Result accept(std::uint32_t raw, std::uint64_t d, std::int64_t host_ns);
+  bool contradicted(std::uint64_t d, std::int64_t host_ns) const;
   bool invalid_zero(std::uint32_t raw, std::uint64_t d) const;
   std::uint64_t forward(std::uint32_t raw) const { return (raw + modulus_ - prev_raw_) % modulus_; }
   std::uint64_t steps_of(std::uint64_t d) const { return period_ != 0 ? (d + period_ / 2) / period_ : 1; }
@@ -170,6 +181,9 @@ class TimestampUnwrapper {
   bool held_ = false;
   std::uint32_t held_raw_ = 0;
   std::uint64_t held_d_ = 0;
+  std::int64_t held_host_ns_ = 0;
+  std::int64_t prev_host_ns_ = 0;     // of the last accepted packet; 0: none known
+  std::uint32_t contradicted_ = 0;  // in a row
 };
 
 // ---------------------------------------------------------------------------------------------

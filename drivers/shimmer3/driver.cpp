@@ -5,18 +5,14 @@
 #include <cstdio>
 #include <spdlog/spdlog.h>
 
+#include "drivers/common/log.hpp"
 #include "drivers/common/time.hpp"
 
 namespace gaitd::drivers::shimmer3 {
 
 namespace {
 
-// The component logger (docs/CODING_STYLE.md, "Comments and tests"); the daemon registers
-// "shimmer3" with its own sinks.
-std::shared_ptr<spdlog::logger> logger() {
-  if (auto existing = spdlog::get("shimmer3")) return existing;
-  return spdlog::default_logger();
-}
+std::shared_ptr<spdlog::logger> logger() { return component_logger(kLogComponent); }
 
 }  // namespace
 

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/clock.hpp"
@@ -14,6 +15,9 @@
 #include "drivers/shimmer3/session.hpp"
 
 namespace gaitd::drivers::shimmer3 {
+
+// The log component of the family (DriverFactory::logger, [log] components).
+inline constexpr std::string_view kLogComponent = "shimmer3";
 
 // Bounded waits (JAVA ShimmerBluetooth: 5 s per command when idle, 2 s while streaming; §6).
 struct DriverTiming {

@@ -103,7 +103,7 @@ std::optional<ConfigProblem> check_sd_config(const DeviceConfig&) {
 extern const DriverFactory kShimmer3SdFactory;
 const DriverFactory kShimmer3SdFactory = {
     .name = "shimmer3-sd",
-    .logger = "shimmer3",
+    .logger = shimmer3::kLogComponent,
     .live = false,
     .make_session = &make_sd_session,
     .make_driver = &make_sd_driver,
@@ -117,7 +117,7 @@ const DriverFactory kShimmer3SdFactory = {
 extern const DriverFactory kShimmer3Factory;
 const DriverFactory kShimmer3Factory = {
     .name = "shimmer3",
-    .logger = "shimmer3",
+    .logger = shimmer3::kLogComponent,
     .live = true,
     .make_session = &make_shimmer3_session,
     .make_driver = &make_shimmer3_driver,

@@ -80,6 +80,7 @@ Shimmer3Session::Shimmer3Session(SessionSink& sink, const SessionOptions& option
     forced_timestamp_bytes_ = width;
   }
   override_cal_ = options.accel_calibration;
+  host_clock_ = options.host_clock;
   source_ = options.source;
   info_.id = device_id_from_source(source_);
   info_.product = "Shimmer3";
@@ -755,7 +756,7 @@ void Shimmer3Session::on_data(std::span<const std::uint8_t> packet) {
   const std::uint8_t* ts = p + layout.timestamp_offset;
   std::uint32_t raw = ts[0] | (ts[1] << 8);
   if (layout.timestamp_bytes == 3) raw |= static_cast<std::uint32_t>(ts[2]) << 16;
-  const TimestampUnwrapper::Step step = unwrapper_.push(raw);
+  const TimestampUnwrapper::Step step = unwrapper_.push(raw, host_clock_ ? host_ns_ : 0);
   if (step.held == TimestampUnwrapper::Step::Held::kRelease) {
     for (std::size_t i = 0; i < held_count_; ++i)
       emit(held_[i], seconds(step.held_result.ticks), step.held_result.lost);
@@ -778,6 +779,10 @@ void Shimmer3Session::on_data(std::span<const std::uint8_t> packet) {
       return;
     case TimestampUnwrapper::Kind::kInvalidZero:
       ++ts_stats_.invalid_zero;
+      ++stats_.bad_length;
+      return;
+    case TimestampUnwrapper::Kind::kContradicted:
+      ++ts_stats_.contradicted;
       ++stats_.bad_length;
       return;
     default:

@@ -19,7 +19,8 @@ struct TimestampStats {
   std::uint64_t duplicates = 0;
   std::uint64_t reordered = 0;
   std::uint64_t invalid_zero = 0;
-  std::uint64_t corrupt = 0;  // without CRC: a timestamp the next packet proved wrong
+  std::uint64_t corrupt = 0;       // without CRC: a timestamp the next packet proved wrong
+  std::uint64_t contradicted = 0;  // a step the host clock says did not happen (TimestampUnwrapper::push)
 };
 
 // What a stored recording's header says that a live link learns in its handshake (sdlog.hpp):
@@ -179,6 +180,7 @@ class Shimmer3Session final : public Session, private FrameHandler {
   int record_header_bytes_ = 1;  // the 0x00 packet-type byte of Bluetooth data packets
 
   TimestampUnwrapper unwrapper_;
+  bool host_clock_ = true;  // SessionOptions::host_clock
   TimestampStats ts_stats_;
   std::array<core::RawSample, 2> held_{};  // the samples of a packet the unwrapper holds
   std::size_t held_count_ = 0;

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <spdlog/spdlog.h>
 
+#include "drivers/common/log.hpp"
 #include "drivers/common/time.hpp"
 #include "drivers/xsens_mti/mtdata.hpp"
 #include "drivers/xsens_mti/mtdata2.hpp"
@@ -14,12 +15,7 @@ namespace gaitd::drivers::xsens {
 
 namespace {
 
-// The component logger (docs/CODING_STYLE.md, "Comments and tests"); the daemon may register
-// "xsens" with its own sinks.
-std::shared_ptr<spdlog::logger> logger() {
-  if (auto existing = spdlog::get("xsens")) return existing;
-  return spdlog::default_logger();
-}
+std::shared_ptr<spdlog::logger> logger() { return component_logger(kLogComponent); }
 
 std::string hex_mid(std::uint8_t m) {
   char text[48];

@@ -14,6 +14,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/clock.hpp"
@@ -22,6 +23,9 @@
 #include "drivers/xsens_mti/session.hpp"
 
 namespace gaitd::drivers::xsens {
+
+// The log component of the family (DriverFactory::logger, [log] components).
+inline constexpr std::string_view kLogComponent = "xsens";
 
 // Bounds of every wait (defaults follow xbus.md §2/§5; tests may shorten them).
 struct DriverTiming {

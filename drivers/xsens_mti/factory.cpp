@@ -42,7 +42,7 @@ constexpr std::array<UsbClaim, 3> kUsb = {{
 extern const DriverFactory kXsensMtiFactory;
 const DriverFactory kXsensMtiFactory = {
     .name = "xsens-mti",
-    .logger = "xsens",
+    .logger = xsens::kLogComponent,
     .live = true,
     .make_session = &make_xsens_session,
     .make_driver = &xsens::make_driver,

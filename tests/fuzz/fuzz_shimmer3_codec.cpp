@@ -82,7 +82,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         session.on_bytes_out(piece);
         host_spoke = true;
       } else {
-        session.on_bytes_in(piece, static_cast<std::int64_t>(pos));
+        // No host clock (0), as in the whole-stream decode below: a real clock may overrule a
+        // timestamp (TimestampUnwrapper::push), and the two decodes must see the same.
+        session.on_bytes_in(piece, 0);
         device_bytes.insert(device_bytes.end(), piece.begin(), piece.end());
       }
       check_counters(session, sink);

@@ -311,6 +311,62 @@ TEST(Shimmer3Timestamps, UnwrapsTwoAndThreeByteCounters) {
   EXPECT_EQ(r.lost, 0u);
 }
 
+TEST(Shimmer3Timestamps, TheHostClockOverrulesAWrapThatCannotHaveHappened) {
+  // 512 Hz on a 2-byte counter (2 s range); the host reads every packet 1/512 s after the last.
+  using K = TimestampUnwrapper::Kind;
+  constexpr std::int64_t kPeriodNs = 1'000'000'000 / 512;
+  const auto host = [](int k) { return std::int64_t{5'000'000'000} + k * kPeriodNs; };
+  const auto raw = [](int k) { return static_cast<std::uint32_t>((1000 + 64 * k) % 65536); };
+
+  // A packet 21 periods late: the counter's rule alone reads it as a wrap (+1003 samples lost) ...
+  TimestampUnwrapper blind;
+  blind.configure(2, 64);
+  for (int k = 0; k <= 100; ++k) blind.next(raw(k));
+  EXPECT_EQ(blind.next(raw(100 - 21)).lost, 65536u / 64 - 22);
+  // ... which the host clock refutes: 2 ms passed, not 2 s. Dropped, counted; the stream goes on.
+  TimestampUnwrapper u;
+  u.configure(2, 64);
+  for (int k = 0; k <= 100; ++k) u.next(raw(k), host(k));
+  EXPECT_EQ(u.next(raw(100 - 21), host(101)).kind, K::kContradicted);
+  auto r = u.next(raw(102), host(102));
+  EXPECT_EQ(r.kind, K::kForward);
+  EXPECT_EQ(r.lost, 1u);
+  EXPECT_EQ(r.ticks - u.first_ticks(), 64u * 102);
+
+  // A real 1.5 s dropout (longer than half the counter range) is still a gap: the host saw it pass.
+  r = u.next(raw(102 + 768), host(102 + 768));
+  EXPECT_EQ(r.kind, K::kForward);
+  EXPECT_EQ(r.lost, 767u);
+  // Even when the bytes before it waited up to half a second in a buffer.
+  r = u.next(raw(870 + 700), host(870 + 700) - 500'000'000);
+  EXPECT_EQ(r.lost, 699u);
+
+  // A 3-byte counter that went back and stays back (a reset without START_STREAMING): after
+  // kMaxContradicted packets a new run, continuing the timeline without a loss claim.
+  TimestampUnwrapper reset;
+  reset.configure(3, 64);
+  for (int k = 0; k <= 600; ++k) reset.next(5'000'000u + 64u * static_cast<std::uint32_t>(k), host(k));
+  const std::uint64_t before = reset.next(5'000'000u + 64u * 601u, host(601)).ticks;
+  std::uint32_t contradicted = 0;
+  for (int k = 0; k < 200; ++k) {
+    r = reset.next(1000u + 64u * static_cast<std::uint32_t>(k), host(602 + k));
+    if (r.kind == K::kContradicted) {
+      ++contradicted;
+      continue;
+    }
+    EXPECT_EQ(r.kind, K::kForward);
+    EXPECT_EQ(r.lost, 0u);
+    EXPECT_EQ(r.ticks, before + 64u * static_cast<std::uint64_t>(k - static_cast<int>(contradicted) + 1)) << k;
+  }
+  EXPECT_EQ(contradicted, TimestampUnwrapper::kMaxContradicted);
+
+  // Without a real clock (host time 0: a raw file) the counter's rule stands.
+  TimestampUnwrapper file;
+  file.configure(2, 64);
+  for (int k = 0; k <= 100; ++k) file.next(raw(k), 0);
+  EXPECT_EQ(file.next(raw(100 - 21), 0).kind, K::kForward);
+}
+
 TEST(Shimmer3Timestamps, DuplicatesAndReorderingAreNotWraps) {
   using K = TimestampUnwrapper::Kind;
   TimestampUnwrapper u;

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 #include <numbers>
+#include <random>
 
 #include "drivers/registry.hpp"
 #include "drivers/shimmer3/emulator.hpp"
@@ -18,6 +19,7 @@ namespace {
 using testing::RecordingSink;
 using testing::RecordingTransport;
 using testing::SilentLink;
+using testing::TapTransport;
 
 constexpr std::int64_t kStartNs = 1'000'000'000'000;
 
@@ -492,6 +494,51 @@ TEST(Shimmer3Emulator, WideRangeAccelerometerFollowsTheHostsRangeUpTo16g) {
   EXPECT_GT(peak[0], 7.5 * core::kStandardGravity);
   EXPECT_GT(peak[1], 12.0 * core::kStandardGravity);
   EXPECT_LE(peak[1], 16.05 * core::kStandardGravity);
+}
+
+TEST(Shimmer3Driver, ADamagedLinkWithoutCrcDecodesTheSameHoweverTheReadsAreCut) {
+  // The pty test's link (2-byte timestamps, no CRC, one bit in a thousand flipped): what the driver
+  // decodes must not depend on where the operating system cut the reads.
+  FaultConfig faults;
+  faults.bit_flip_rate = 1e-3;
+  faults.seed = 17;
+  core::ManualClock clock(kStartNs);
+  Link rig = make_link(make_emulator("shimmer3-bts", 33, faults), clock);
+  TapTransport tap(*rig);
+  RecordingSink live;
+  Shimmer3Driver driver(shimmer_config(), live, clock);
+  ASSERT_TRUE(driver.start(tap));
+  std::atomic<bool> stop{false};
+  live.stop = &stop;
+  live.stop_after = 2 * 5000;
+  ASSERT_TRUE(driver.stream(tap, stop));
+  live.stop = nullptr;
+  ASSERT_GE(live.samples.size(), 2u * 5000);
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 12; ++trial) {
+    RecordingSink sink;
+    Shimmer3Session session(sink, SessionOptions{});
+    for (const TapTransport::Chunk& chunk : tap.chunks()) {
+      if (!chunk.in) {
+        session.on_bytes_out(chunk.bytes);
+        continue;
+      }
+      std::size_t pos = 0;
+      while (pos < chunk.bytes.size()) {
+        const std::size_t n = trial == 0 ? chunk.bytes.size() : std::min<std::size_t>(chunk.bytes.size() - pos, 1 + rng() % (trial * 23));
+        session.on_bytes_in(std::span<const std::uint8_t>(chunk.bytes).subspan(pos, n), 0);
+        pos += n;
+      }
+    }
+    ASSERT_GE(sink.samples.size(), live.samples.size()) << "trial " << trial;
+    std::size_t differ = 0, first = 0;
+    for (std::size_t i = 0; i < live.samples.size(); ++i) {
+      const bool same = sink.samples[i].acc == live.samples[i].acc && sink.samples[i].t == live.samples[i].t &&
+                        sink.samples[i].lost_before == live.samples[i].lost_before;
+      if (!same && differ++ == 0) first = i;
+    }
+    EXPECT_EQ(differ, 0u) << "trial " << trial << ": first difference at sample " << first;
+  }
 }
 
 }  // namespace

@@ -17,11 +17,13 @@
 #include "drivers/shimmer3/emulator.hpp"
 #include "drivers/transport/emulated_transport.hpp"
 #include "test_support.hpp"
+#include "virtual_link.hpp"
 
 namespace gaitd::drivers::shimmer3 {
 namespace {
 
 using testing::RecordingSink;
+using testing::TapTransport;
 namespace fs = std::filesystem;
 using Bytes = std::vector<std::uint8_t>;
 using golden::read_file;
@@ -68,25 +70,6 @@ golden::MakeSession session_for(const Capture& c) {
 
 // --- regeneration ---
 
-// Keeps every byte read from the device: what a capture of the link holds.
-class TapTransport final : public Transport {
- public:
-  explicit TapTransport(Transport& inner) : inner_(inner) {}
-  Expected<std::size_t> read(std::span<std::uint8_t> buffer, std::int64_t timeout_ns) override {
-    Expected<std::size_t> n = inner_.read(buffer, timeout_ns);
-    if (n) bytes.insert(bytes.end(), buffer.begin(), buffer.begin() + static_cast<std::ptrdiff_t>(*n));
-    return n;
-  }
-  Expected<void> write(std::span<const std::uint8_t> b) override { return inner_.write(b); }
-  Expected<void> set_baud(std::uint32_t baud) override { return inner_.set_baud(baud); }
-  void flush_input() override { inner_.flush_input(); }
-  std::string describe() const override { return inner_.describe(); }
-  Bytes bytes;
-
- private:
-  Transport& inner_;
-};
-
 Bytes generate(const Capture& c) {
   EmulatorConfig config;
   config.model = std::string(c.model) + (c.driver ? "" : "+dock=0.5");
@@ -119,7 +102,7 @@ Bytes generate(const Capture& c) {
     EXPECT_TRUE(driver.stream(tap, stop));
     sink.stop = nullptr;
     driver.halt(tap);
-    return tap.bytes;
+    return tap.device_bytes();
   }
   // By hand, without SET_CRC: sensors LN + mag (S0 0xA0) + WR (S1 0x10), 512 Hz, ±8 g, 1.344 kHz.
   const auto send = [&](Bytes b) { EXPECT_TRUE(link.write(b)); };

@@ -31,6 +31,41 @@ class RecordingTransport final : public Transport {
   std::vector<std::uint8_t> written_;
 };
 
+// Every byte each way, in the order the driver saw them, with the reads as they came.
+class TapTransport final : public Transport {
+ public:
+  struct Chunk {
+    bool in = true;
+    std::vector<std::uint8_t> bytes;
+  };
+  explicit TapTransport(Transport& inner) : inner_(inner) {}
+  Expected<std::size_t> read(std::span<std::uint8_t> buffer, std::int64_t timeout_ns) override {
+    Expected<std::size_t> got = inner_.read(buffer, timeout_ns);
+    if (got && *got > 0) chunks_.push_back({true, {buffer.begin(), buffer.begin() + static_cast<std::ptrdiff_t>(*got)}});
+    return got;
+  }
+  Expected<void> write(std::span<const std::uint8_t> bytes) override {
+    chunks_.push_back({false, {bytes.begin(), bytes.end()}});
+    return inner_.write(bytes);
+  }
+  Expected<void> set_baud(std::uint32_t baud) override { return inner_.set_baud(baud); }
+  void flush_input() override { inner_.flush_input(); }
+  std::string describe() const override { return inner_.describe(); }
+  const std::vector<Chunk>& chunks() const { return chunks_; }
+  // Every byte read from the device, in order: what a capture of the link holds.
+  std::vector<std::uint8_t> device_bytes() const {
+    std::vector<std::uint8_t> out;
+    for (const Chunk& c : chunks_)
+      if (c.in) out.insert(out.end(), c.bytes.begin(), c.bytes.end());
+    return out;
+  }
+
+ private:
+  Transport& inner_;
+  std::vector<Chunk> chunks_;
+};
+
+
 // A port with nothing behind it (device off, wrong rfcomm binding): reads time out in virtual time.
 class SilentLink final : public Transport {
  public:
