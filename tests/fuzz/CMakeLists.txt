@@ -3,6 +3,8 @@
 # test_<name> test in every build (test_fuzz_capture_reader for fuzz_capture_reader.cpp, …): the same
 # entry points linked into a replay driver, <name>_replay.
 file(GLOB fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
+# Targets above the core/drivers/proto layer name what else they link: fuzz_libs_<name>.
+set(fuzz_libs_fuzz_session_host gaitd_offline)
 if(GAITD_BUILD_FUZZ)
   add_custom_target(fuzzers)  # what scripts/fuzz builds
   foreach(src ${fuzz_sources})
@@ -10,7 +12,7 @@ if(GAITD_BUILD_FUZZ)
     add_executable(${name} ${src})
     target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
-    target_link_libraries(${name} PRIVATE gaitd_warnings gaitd_core gaitd_drivers gaitd_proto)
+    target_link_libraries(${name} PRIVATE gaitd_warnings gaitd_core gaitd_drivers gaitd_proto ${fuzz_libs_${name}})
     add_dependencies(fuzzers ${name})
   endforeach()
 endif()
@@ -19,7 +21,7 @@ endif()
 foreach(src ${fuzz_sources})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name}_replay ${src} replay_main.cpp)
-  target_link_libraries(${name}_replay PRIVATE gaitd_warnings gaitd_core gaitd_drivers gaitd_proto)
+  target_link_libraries(${name}_replay PRIVATE gaitd_warnings gaitd_core gaitd_drivers gaitd_proto ${fuzz_libs_${name}})
   add_test(NAME test_${name} COMMAND ${name}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name}
                                                     ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
   set_tests_properties(test_${name} PROPERTIES LABELS "unit;fuzz")
