@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <vector>
 
@@ -20,6 +21,7 @@
 #include "daemon/offline/raw_file_feed.hpp"
 #include "daemon/offline/report.hpp"
 #include "drivers/registry.hpp"
+#include "gaitd_version.hpp"
 
 namespace gaitd::gaitctl {
 namespace {
@@ -120,6 +122,26 @@ int run_analyze(const AnalyzeCliOptions& o) {
     bouts.open(o.bouts, std::ios::binary | std::ios::trunc);
     if (!bouts) return fail(kExitRuntime, o.bouts + ": cannot write");
     options.bouts = &bouts;
+  }
+  if (options.samples) {
+    // What the rows were computed with, so that a reader can recompute them from this output alone
+    // (docs/REPORT.md "The rows"): the release, the input, and every [pipeline] setting, the rest
+    // context and OFI constants among them. Only with --samples, whose readers take objects by their
+    // `kind` already: a plain row stream stays one row per line.
+    nlohmann::ordered_json header;
+    header["kind"] = "analysis";
+    header["gaitd"] = kRelease;
+    header["input"] = o.input;
+    header["driver"] = o.driver.empty() ? "capture" : o.driver;
+    header["pipeline_source"] = pipeline_source;
+    header["methods"] = o.methods;
+    const core::PipelineConfig& p = options.pipeline;
+    header["rest_context"] = {{"rest_before_s", p.segmentation.rest_before_s},
+                              {"rest_after_s", p.segmentation.rest_after_s},
+                              {"rest_block_s", p.segmentation.rest_block_s}};
+    header["ofi"] = {{"closure_sigmas", p.ofi.closure_sigmas}, {"blend_sigmas", p.ofi.blend_sigmas}};
+    header["pipeline_toml"] = daemon::export_pipeline_toml(p);
+    out << header.dump() << '\n';
   }
   offline::Analyzer analyzer(options, out);
   analyzer.set_progress(Progress::for_input(feed->size(), o.no_progress));

@@ -720,6 +720,20 @@ TEST_F(GaitctlTest, SegmentSamplesLetDdiBeRecomputedFromTheOutputAlone) {
       << err;
   std::map<std::pair<std::string, int>, Json> samples, ddi;
   std::istringstream in(read_file(jsonl));
+  // The first line says what the rows were computed with: the rest context's and OFI's constants.
+  std::string first;
+  ASSERT_TRUE(std::getline(in, first));
+  const Json analysis = Json::parse(first);
+  ASSERT_EQ(analysis.value("kind", ""), "analysis") << first.substr(0, 200);
+  EXPECT_EQ(analysis["driver"], "capture");
+  EXPECT_EQ(analysis["pipeline_source"], "the capture's metadata");
+  const core::PipelineConfig defaults;
+  EXPECT_EQ(analysis["rest_context"]["rest_before_s"].get<double>(), defaults.segmentation.rest_before_s);
+  EXPECT_EQ(analysis["rest_context"]["rest_after_s"].get<double>(), defaults.segmentation.rest_after_s);
+  EXPECT_EQ(analysis["rest_context"]["rest_block_s"].get<double>(), defaults.segmentation.rest_block_s);
+  EXPECT_EQ(analysis["ofi"]["closure_sigmas"].get<double>(), defaults.ofi.closure_sigmas);
+  EXPECT_EQ(analysis["ofi"]["blend_sigmas"].get<double>(), defaults.ofi.blend_sigmas);
+  EXPECT_THAT(analysis["pipeline_toml"].get<std::string>(), HasSubstr("rest_before_s"));
   for (std::string line; std::getline(in, line);) {
     Json j = Json::parse(line);
     const auto key = std::make_pair(j["stream"].get<std::string>(), j["segment"].get<int>());
