@@ -2,6 +2,7 @@
 // One [[device]] table of the configuration (DESIGN.md §7), and the options a raw stream needs
 // because it carries no handshake (DESIGN.md §4).
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,7 +33,8 @@ struct ConfigProblem {
   std::string why;
 };
 
-// Hints for decoding a raw byte stream without a handshake (`gaitctl decode`, `analyze --driver`).
+// What a Session is told besides its bytes: where they come from, and for a raw byte stream without
+// a handshake (`gaitctl decode`, `analyze --driver`) what the handshake would have said.
 struct SessionOptions {
   // The port or file the bytes come from, as the live driver saw it (capture metadata): devices that
   // do not report a serial derive their id from it (Shimmer3 BtStream), so a replay names streams alike.
@@ -40,13 +42,10 @@ struct SessionOptions {
   // Whether the host times given with the bytes are when they arrived (live, a capture) or made up
   // (a raw file, read as if at the line rate): only a real clock may overrule a device's timestamp.
   bool host_clock = true;
-  // Shimmer3: the inquiry response as the device sent it (with or without the leading FF ack).
-  std::vector<std::uint8_t> shimmer_inquiry;
-  std::string shimmer_imu = "lsm303dlhc";      // "lsm303dlhc" | "lsm303ahtr"
-  std::optional<int> shimmer_timestamp_bytes;  // 2 or 3; default from firmware responses, else 3
-  // Xsens legacy MTData: output mode / settings when no Configuration message heads the stream.
-  std::optional<std::uint16_t> xsens_output_mode;
-  std::optional<std::uint32_t> xsens_output_settings;
+  // What the stream carries no handshake for, by the family's decode option (DriverFactory::
+  // decode_options; `gaitctl decode/analyze --FLAG VALUE`): the flag without its dashes → the text as
+  // given. The family's session parses them (shimmer3/hints.hpp, xsens_mti/hints.hpp).
+  std::map<std::string, std::string> hints;
   // Calibration overrides (JSON file contents parsed by the caller), applied to every stream.
   std::optional<core::IntrinsicCalibration> accel_calibration;
 };

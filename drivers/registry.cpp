@@ -34,6 +34,40 @@ const FamilyKey* DriverFactory::find_key(std::string_view key) const {
   return nullptr;
 }
 
+const DecodeOption* DriverFactory::find_decode_option(std::string_view flag) const {
+  for (const DecodeOption& o : decode_options)
+    if (o.flag == flag) return &o;
+  return nullptr;
+}
+
+std::vector<DecodeFlag> decode_flags() {
+  std::vector<DecodeFlag> flags;
+  for (const DriverFactory* factory : kFactories)
+    for (const DecodeOption& option : factory->decode_options) {
+      auto known = std::find_if(flags.begin(), flags.end(), [&](const DecodeFlag& f) { return f.option->flag == option.flag; });
+      if (known == flags.end()) known = flags.insert(flags.end(), DecodeFlag{&option, {}});
+      known->families.emplace_back(factory->name);
+    }
+  return flags;
+}
+
+Expected<void> check_hints(std::string_view driver, const std::map<std::string, std::string>& hints) {
+  const DriverFactory* factory = find_driver(driver);
+  for (const auto& [flag, text] : hints) {
+    const DecodeOption* option = factory != nullptr ? factory->find_decode_option(flag) : nullptr;
+    if (option == nullptr) {
+      std::string takers;
+      for (const DecodeFlag& f : decode_flags())
+        if (f.option->flag == flag)
+          for (const std::string& name : f.families) takers += (takers.empty() ? "" : ", ") + name;
+      return make_error(Errc::kInvalidArgument, "--" + flag + ": " + (takers.empty() ? "no family takes it" : "an option of " + takers) +
+                                                    ", not of " + std::string(driver));
+    }
+    if (auto problem = option->check(text)) return make_error(Errc::kInvalidArgument, "--" + flag + ": " + *problem);
+  }
+  return {};
+}
+
 std::span<const DriverFactory* const> driver_factories() { return kFactories; }
 
 const DriverFactory* find_driver(std::string_view name) {

@@ -37,6 +37,15 @@ struct FamilyKey {
   std::optional<std::string> (*store)(DeviceConfig& config, const ConfigValue& value);
 };
 
+// What a raw byte stream of the family may need told, as it carries no handshake (SessionOptions::
+// hints): `gaitctl decode` and `analyze` offer `--<flag>` for every family's options.
+struct DecodeOption {
+  std::string_view flag;  // without the dashes: "inquiry"
+  std::string_view help;  // for --help, without the family's name
+  // Why `text` is not a value of it, without the flag ("must be 2 or 3 (got '4')"); nullopt if it is.
+  std::optional<std::string> (*check)(std::string_view text);
+};
+
 // USB devices a family claims for auto-detection (VID, PID range, inclusive).
 struct UsbClaim {
   std::uint16_t vid;
@@ -60,6 +69,8 @@ struct DriverFactory {
   Expected<std::unique_ptr<Emulator>> (*make_emulator)(const EmulatorConfig& config);
   // The [[device]] keys only this family takes.
   std::span<const FamilyKey> keys;
+  // The hints a raw stream of this family takes.
+  std::span<const DecodeOption> decode_options;
   // What is wrong with a device's configuration for this family (the rates its devices run at,
   // its sensor names, …), found before any port is opened; nullopt if nothing.
   std::optional<ConfigProblem> (*check_config)(const DeviceConfig& config);
@@ -71,6 +82,7 @@ struct DriverFactory {
   // True if a USB device with this VID:PID is one of ours (native or USB-serial).
   bool claims_usb(std::uint16_t vid, std::uint16_t pid) const;
   const FamilyKey* find_key(std::string_view key) const;
+  const DecodeOption* find_decode_option(std::string_view flag) const;
 };
 
 std::span<const DriverFactory* const> driver_factories();
@@ -84,6 +96,15 @@ std::vector<std::string> driver_names(Families which);
 std::string driver_list(Families which, std::string_view separator = ", ");
 // The live families that list `key` among their own (empty: no family takes it).
 std::vector<std::string> families_with_key(std::string_view key);
+// Every family's decode option once, by flag (the first family's help), with the families that take it.
+struct DecodeFlag {
+  const DecodeOption* option;
+  std::vector<std::string> families;
+};
+std::vector<DecodeFlag> decode_flags();
+// The hints given for a raw stream of `driver`, checked by the family: an error (kInvalidArgument)
+// names the flag ("--imu: must be …", "--inquiry: a shimmer3 option, not one of xsens-mti").
+Expected<void> check_hints(std::string_view driver, const std::map<std::string, std::string>& hints);
 // True if some family claims VID:PID as a native USB device (what USB enumeration lists).
 bool claims_native_usb(std::uint16_t vid, std::uint16_t pid);
 

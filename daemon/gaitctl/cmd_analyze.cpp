@@ -76,7 +76,7 @@ int run_analyze(const AnalyzeCliOptions& o) {
     feed = std::move(*opened);
   } else if (!o.driver.empty()) {
     options.host_times = false;  // a raw file's feed invents arrival times from the byte count
-    auto session = session_options(o.raw);
+    auto session = session_options(o.raw, o.driver);
     if (!session) return fail(kExitUsage, session.error().message);
     auto raw = offline::RawFileFeed::open(o.input, o.driver, *session);
     if (!raw) return fail(kExitInput, raw.error().message);

@@ -21,7 +21,7 @@ struct DecodeOptions {
 };
 
 int run_decode(const DecodeOptions& o) {
-  auto options = session_options(o.raw);
+  auto options = session_options(o.raw, o.driver);
   if (!options) {
     std::fprintf(stderr, "gaitctl decode: %s\n", options.error().message.c_str());
     return kExitUsage;

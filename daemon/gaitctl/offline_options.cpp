@@ -2,8 +2,6 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
-#include <cctype>
-#include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -15,79 +13,31 @@
 #include "daemon/gaitd/config.hpp"
 
 #include "daemon/gaitctl/command.hpp"
+#include "drivers/registry.hpp"
 
 namespace gaitd::gaitctl {
-namespace {
-
-Expected<std::vector<std::uint8_t>> parse_hex(std::string_view text) {
-  std::vector<std::uint8_t> out;
-  std::string digits;
-  for (char c : text) {
-    if (std::isxdigit(static_cast<unsigned char>(c)))
-      digits += c;
-    else if (c != ' ' && c != ':' && c != '-')
-      return make_error(Errc::kInvalidArgument, std::string("--inquiry: not a hex digit: '") + c + "'");
-  }
-  if (digits.size() % 2 != 0) return make_error(Errc::kInvalidArgument, "--inquiry: odd number of hex digits");
-  for (std::size_t i = 0; i < digits.size(); i += 2) {
-    unsigned value = 0;
-    std::from_chars(digits.data() + i, digits.data() + i + 2, value, 16);
-    out.push_back(static_cast<std::uint8_t>(value));
-  }
-  return out;
-}
-
-template <class T>
-Expected<T> parse_integer(const std::string& text, const char* flag) {
-  T value{};
-  std::string_view s(text);
-  int base = 10;
-  if (s.rfind("0x", 0) == 0 || s.rfind("0X", 0) == 0) {
-    s.remove_prefix(2);
-    base = 16;
-  }
-  auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value, base);
-  if (ec != std::errc() || ptr != s.data() + s.size() || s.empty())
-    return make_error(Errc::kInvalidArgument, std::string(flag) + ": not an integer: " + text);
-  return value;
-}
-
-}  // namespace
 
 int offline_exit_code(const Error& error) {
   return error.code == Errc::kUnsupported || error.code == Errc::kInvalidArgument ? kExitUsage : kExitInput;
 }
 
 void add_raw_stream_options(CLI::App& sub, RawStreamOptions& o) {
-  sub.add_option("--inquiry", o.inquiry, "Shimmer3: the inquiry response as the device sent it (hex, FF ack optional)");
-  sub.add_option("--imu", o.imu,
-                 "Shimmer3: IMU generation (lsm303dlhc | lsm303ahtr; default lsm303dlhc; SD files: from the header)")
-      ->check(CLI::IsMember({"lsm303dlhc", "lsm303ahtr"}));
-  sub.add_option("--timestamp-bytes", o.timestamp_bytes, "Shimmer3: timestamp width (2 or 3; default from the stream)")
-      ->check(CLI::IsMember({2, 3}));
-  sub.add_option("--output-mode", o.output_mode, "Xsens legacy MTData: OutputMode (e.g. 0x0002)");
-  sub.add_option("--output-settings", o.output_settings, "Xsens legacy MTData: OutputSettings (e.g. 0x00000001)");
+  // Every family's decode options (drivers/registry.hpp DecodeOption): a family that needs another
+  // hint declares it in its factory, and the flag appears here.
+  for (const drivers::DecodeFlag& f : drivers::decode_flags()) {
+    std::string families;
+    for (const std::string& name : f.families) families += (families.empty() ? "" : ", ") + name;
+    const std::string flag(f.option->flag);
+    sub.add_option_function<std::string>(
+        "--" + flag, [&o, flag](const std::string& value) { o.hints[flag] = value; },
+        families + ": " + std::string(f.option->help));
+  }
 }
 
-Expected<drivers::SessionOptions> session_options(const RawStreamOptions& o) {
+Expected<drivers::SessionOptions> session_options(const RawStreamOptions& o, std::string_view driver) {
+  if (auto checked = drivers::check_hints(driver, o.hints); !checked) return checked.error();
   drivers::SessionOptions s;
-  if (!o.inquiry.empty()) {
-    auto bytes = parse_hex(o.inquiry);
-    if (!bytes) return bytes.error();
-    s.shimmer_inquiry = std::move(*bytes);
-  }
-  if (!o.imu.empty()) s.shimmer_imu = o.imu;
-  if (o.timestamp_bytes != 0) s.shimmer_timestamp_bytes = o.timestamp_bytes;
-  if (!o.output_mode.empty()) {
-    auto v = parse_integer<std::uint16_t>(o.output_mode, "--output-mode");
-    if (!v) return v.error();
-    s.xsens_output_mode = *v;
-  }
-  if (!o.output_settings.empty()) {
-    auto v = parse_integer<std::uint32_t>(o.output_settings, "--output-settings");
-    if (!v) return v.error();
-    s.xsens_output_settings = *v;
-  }
+  s.hints = o.hints;
   return s;
 }
 

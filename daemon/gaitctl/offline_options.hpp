@@ -2,8 +2,10 @@
 // Options shared by gaitctl's offline subcommands (decode, analyze): how a raw device stream is
 // decoded without a handshake (DESIGN.md §4).
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/config.hpp"
@@ -17,20 +19,18 @@ class App;
 
 namespace gaitd::gaitctl {
 
+// The decode options of the families (--inquiry, --imu, --output-mode, …: drivers/registry.hpp
+// DecodeOption), flag → value as given.
 struct RawStreamOptions {
-  std::string inquiry;      // --inquiry HEX (Shimmer3)
-  std::string imu;          // --imu lsm303dlhc|lsm303ahtr (Shimmer3)
-  int timestamp_bytes = 0;  // --timestamp-bytes 2|3 (Shimmer3), 0 = from the stream
-  std::string output_mode;  // --output-mode (Xsens legacy MTData), decimal or 0x hex
-  std::string output_settings;
+  std::map<std::string, std::string> hints;
 };
 
 void add_raw_stream_options(CLI::App& sub, RawStreamOptions& options);
 // Exit code of an offline failure: 2 when an option would fix it (a missing --inquiry, the wrong
 // --driver; the message names the flag), 3 when the input itself is unreadable or gives nothing.
 int offline_exit_code(const Error& error);
-// Errors name the flag (exit 2).
-Expected<drivers::SessionOptions> session_options(const RawStreamOptions& options);
+// The options for a raw stream of `driver`, checked by its family. Errors name the flag (exit 2).
+Expected<drivers::SessionOptions> session_options(const RawStreamOptions& options, std::string_view driver);
 
 // --driver csv (docs/CSV_IMPORT.md): what the flags say; each overrides the sidecar's key of the
 // same meaning (FILE.csv.toml, else FILE.toml, or --csv-config), which overrides what the header says.

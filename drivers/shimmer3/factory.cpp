@@ -6,6 +6,7 @@
 #include "drivers/registry.hpp"
 #include "drivers/shimmer3/driver.hpp"
 #include "drivers/shimmer3/emulator.hpp"
+#include "drivers/shimmer3/hints.hpp"
 #include "drivers/shimmer3/sdlog.hpp"
 #include "drivers/shimmer3/session.hpp"
 
@@ -98,6 +99,19 @@ std::optional<ConfigProblem> check_sd_config(const DeviceConfig&) {
   return ConfigProblem{"driver", kSdOffline};
 }
 
+// A raw Bluetooth stream lacks the inquiry (its layout) and may need the IMU generation and
+// timestamp width; an SD file's header holds the layout and timestamps, not always the IMU.
+constexpr DecodeOption kInquiryOption{shimmer3::kHintInquiry,
+                                      "the inquiry response as the device sent it (hex, FF ack optional)",
+                                      &shimmer3::check_inquiry_text};
+constexpr DecodeOption kImuOption{shimmer3::kHintImu,
+                                  "IMU generation: lsm303dlhc | lsm303ahtr (default lsm303dlhc; SD files: from the header)",
+                                  &shimmer3::check_imu_text};
+constexpr DecodeOption kTimestampOption{shimmer3::kHintTimestampBytes, "timestamp width: 2 or 3 (default from the stream)",
+                                        &shimmer3::check_timestamp_bytes_text};
+constexpr std::array<DecodeOption, 3> kStreamOptions = {kInquiryOption, kImuOption, kTimestampOption};
+constexpr std::array<DecodeOption, 1> kSdOptions = {kImuOption};
+
 }  // namespace
 
 extern const DriverFactory kShimmer3SdFactory;
@@ -109,6 +123,7 @@ const DriverFactory kShimmer3SdFactory = {
     .make_driver = &make_sd_driver,
     .make_emulator = &make_sd_emulator,
     .keys = {},
+    .decode_options = kSdOptions,
     .check_config = &check_sd_config,
     .usb = kNoUsb,
     .probes_bluetooth = false,
@@ -123,6 +138,7 @@ const DriverFactory kShimmer3Factory = {
     .make_driver = &make_shimmer3_driver,
     .make_emulator = &make_shimmer3_emulator,
     .keys = kKeys,
+    .decode_options = kStreamOptions,
     .check_config = &check_shimmer3_config,
     .usb = kNoUsb,
     .probes_bluetooth = true,

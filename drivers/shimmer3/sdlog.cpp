@@ -1,5 +1,7 @@
 #include "drivers/shimmer3/sdlog.hpp"
 
+#include "drivers/shimmer3/hints.hpp"
+
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -127,7 +129,7 @@ Shimmer3SdSession::Shimmer3SdSession(SessionSink& sink, const SessionOptions& op
     : sink_(sink), options_(options), decoder_(sink, [&options] {
         // The header holds the layout; an --inquiry would contradict it.
         SessionOptions o = options;
-        o.shimmer_inquiry.clear();
+        o.hints.erase(std::string(kHintInquiry));
         return o;
       }()) {}
 
@@ -145,7 +147,9 @@ void Shimmer3SdSession::start(std::int64_t /*host_ns*/) {
   StoredConfiguration stored;
   stored.firmware = h.firmware;
   stored.hw_id = static_cast<std::uint8_t>(h.hw_id);
-  ImuGeneration imu = options_.shimmer_imu == "lsm303ahtr" ? ImuGeneration::kLsm303ahtr : ImuGeneration::kLsm303dlhc;
+  // The decoder refused bad hints at construction already.
+  const Expected<Hints> hints = parse_hints(options_);
+  ImuGeneration imu = hints ? hints->imu : ImuGeneration::kLsm303dlhc;
   // An unprogrammed daughter-card id (all FF) says nothing: --imu decides then.
   const bool card_known =
       !std::all_of(h.daughter_card.begin(), h.daughter_card.end(), [](std::uint8_t v) { return v == 0xFF; });

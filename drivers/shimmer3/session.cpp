@@ -1,5 +1,7 @@
 #include "drivers/shimmer3/session.hpp"
 
+#include "drivers/shimmer3/hints.hpp"
+
 #include <algorithm>
 #include <array>
 #include <numbers>
@@ -8,6 +10,7 @@
 #include <stdexcept>
 
 #include "core/types.hpp"
+#include "drivers/shimmer3/hints.hpp"
 #include "drivers/shimmer3/sdlog.hpp"
 
 namespace gaitd::drivers::shimmer3 {
@@ -68,17 +71,10 @@ std::string device_id_from_source(const std::string& source) {
 }
 
 Shimmer3Session::Shimmer3Session(SessionSink& sink, const SessionOptions& options) : sink_(sink), framer_(stats_) {
-  if (options.shimmer_imu == "lsm303dlhc" || options.shimmer_imu.empty())
-    imu_ = ImuGeneration::kLsm303dlhc;
-  else if (options.shimmer_imu == "lsm303ahtr")
-    imu_ = ImuGeneration::kLsm303ahtr;
-  else
-    throw std::invalid_argument("shimmer3: --imu must be lsm303dlhc or lsm303ahtr (got '" + options.shimmer_imu + "')");
-  if (options.shimmer_timestamp_bytes) {
-    const int width = *options.shimmer_timestamp_bytes;
-    if (width != 2 && width != 3) throw std::invalid_argument("shimmer3: timestamp width must be 2 or 3 bytes");
-    forced_timestamp_bytes_ = width;
-  }
+  Expected<Hints> hints = parse_hints(options);
+  if (!hints) throw std::invalid_argument("shimmer3: " + hints.error().message);
+  imu_ = hints->imu;
+  forced_timestamp_bytes_ = hints->timestamp_bytes;
   override_cal_ = options.accel_calibration;
   host_clock_ = options.host_clock;
   source_ = options.source;
@@ -86,8 +82,8 @@ Shimmer3Session::Shimmer3Session(SessionSink& sink, const SessionOptions& option
   info_.product = "Shimmer3";
   info_.hardware = imu_ == ImuGeneration::kLsm303ahtr ? "LSM303AHTR + KXTC9-2050" : "LSM303DLHC + KXRB5-2042";
   refresh_timestamps();
-  if (!options.shimmer_inquiry.empty()) {
-    Expected<Inquiry> inquiry = parse_inquiry_response(options.shimmer_inquiry);
+  if (!hints->inquiry.empty()) {
+    Expected<Inquiry> inquiry = parse_inquiry_response(hints->inquiry);
     if (!inquiry) throw std::invalid_argument("shimmer3: --inquiry: " + inquiry.error().message);
     apply_inquiry(*inquiry);
     if (!layout_) throw std::invalid_argument("shimmer3: --inquiry: the channel list cannot be decoded");

@@ -5,6 +5,7 @@ target_sources(gaitd_drivers PRIVATE
   mtdata2.cpp
   mtdata.cpp
   messages.cpp
+  hints.cpp
   session.cpp
   driver.cpp
   emulator.cpp

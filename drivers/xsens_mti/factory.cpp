@@ -4,6 +4,7 @@
 #include "drivers/registry.hpp"
 #include "drivers/xsens_mti/driver.hpp"
 #include "drivers/xsens_mti/emulator.hpp"
+#include "drivers/xsens_mti/hints.hpp"
 #include "drivers/xsens_mti/session.hpp"
 
 namespace gaitd::drivers {
@@ -37,6 +38,12 @@ constexpr std::array<UsbClaim, 3> kUsb = {{
     {0x0403, 0xD388, 0xD38F, false},
 }};
 
+// A legacy MTData stream that does not start with its Configuration message.
+constexpr std::array<DecodeOption, 2> kDecodeOptions = {{
+    {xsens::kHintOutputMode, "legacy MTData: OutputMode (e.g. 0x0002)", &xsens::check_output_mode_text},
+    {xsens::kHintOutputSettings, "legacy MTData: OutputSettings (e.g. 0x00000001)", &xsens::check_output_settings_text},
+}};
+
 }  // namespace
 
 extern const DriverFactory kXsensMtiFactory;
@@ -48,6 +55,7 @@ const DriverFactory kXsensMtiFactory = {
     .make_driver = &xsens::make_driver,
     .make_emulator = &xsens::make_emulator,
     .keys = kKeys,
+    .decode_options = kDecodeOptions,
     .check_config = &xsens::check_config,
     .usb = kUsb,
     .probes_bluetooth = false,

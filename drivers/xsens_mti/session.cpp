@@ -4,7 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <stdexcept>
 
+#include "drivers/xsens_mti/hints.hpp"
 #include "drivers/xsens_mti/xbus.hpp"
 
 namespace gaitd::drivers::xsens {
@@ -87,8 +89,10 @@ core::IntrinsicCalibration legacy_raw_mag_calibration() {
 }
 
 XsensSession::XsensSession(SessionSink& sink, const SessionOptions& options) : sink_(sink), options_(options) {
-  if (options.xsens_output_mode) mode_ = *options.xsens_output_mode;
-  if (options.xsens_output_settings) settings_ = *options.xsens_output_settings;
+  Expected<Hints> hints = parse_hints(options);
+  if (!hints) throw std::invalid_argument("xsens-mti: " + hints.error().message);
+  if (hints->output_mode) mode_ = *hints->output_mode;
+  if (hints->output_settings) settings_ = *hints->output_settings;
   update_legacy_layout();
 }
 

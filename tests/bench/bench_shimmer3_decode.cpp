@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "drivers/shimmer3/hints.hpp"
 #include "drivers/shimmer3/crc.hpp"
 #include "drivers/shimmer3/session.hpp"
 
@@ -97,8 +98,8 @@ void BM_RawStream(benchmark::State& state) {
   const bool gyro = state.range(1) != 0;
   CountingSink sink;
   SessionOptions options;
-  options.shimmer_inquiry = inquiry(gyro);
-  options.shimmer_timestamp_bytes = ts_bytes;
+  options.hints["inquiry"] = gaitd::drivers::shimmer3::hex_text(inquiry(gyro));
+  options.hints["timestamp-bytes"] = std::to_string(ts_bytes);
   Shimmer3Session session(sink, options);
   // 2-byte: 1024 packets per wrap; 3-byte: 2^18 packets per wrap.
   const std::size_t packets = ts_bytes == 2 ? 1024 * 64 : (1u << 24) / 64;

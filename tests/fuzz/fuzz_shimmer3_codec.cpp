@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "drivers/shimmer3/hints.hpp"
 #include "drivers/shimmer3/session.hpp"
 
 namespace {
@@ -55,15 +56,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::size_t n = data[1] % 64;
   if (size < 2 + n) return 0;
   SessionOptions options;
-  options.shimmer_timestamp_bytes = (flags & 1) ? 2 : 3;
-  options.shimmer_imu = (flags & 2) ? "lsm303ahtr" : "lsm303dlhc";
+  options.hints["timestamp-bytes"] = std::to_string((flags & 1) ? 2 : 3);
+  options.hints["imu"] = (flags & 2) ? "lsm303ahtr" : "lsm303dlhc";
   options.source = "fuzz";
   if (flags & 4) {
     std::vector<std::uint8_t> inquiry = {0xFF, 0x02, 0x40, 0x00, 0x90, 0x9B, 0x39, 0x08,
                                          static_cast<std::uint8_t>(n), 0x01};
     inquiry.insert(inquiry.end(), data + 2, data + 2 + n);
     if (flags & 8) inquiry.erase(inquiry.begin());
-    options.shimmer_inquiry = inquiry;
+    options.hints["inquiry"] = gaitd::drivers::shimmer3::hex_text(inquiry);
   }
   const std::span<const std::uint8_t> chunks(data + 2 + n, size - 2 - n);
 

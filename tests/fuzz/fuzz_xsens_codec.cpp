@@ -64,8 +64,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   drivers::SessionOptions options;
   if (flags & 1) {
-    options.xsens_output_mode = mode;
-    options.xsens_output_settings = settings;
+    options.hints["output-mode"] = std::to_string(mode);
+    options.hints["output-settings"] = std::to_string(settings);
   }
   CheckingSink sink;
   XsensSession session(sink, options);

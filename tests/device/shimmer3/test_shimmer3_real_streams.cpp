@@ -17,6 +17,7 @@
 
 #include "core/clock.hpp"
 #include "daemon/offline/analyzer.hpp"
+#include "drivers/shimmer3/hints.hpp"
 #include "drivers/shimmer3/driver.hpp"
 #include "drivers/shimmer3/sdlog.hpp"
 #include "drivers/shimmer3/session.hpp"
@@ -115,7 +116,7 @@ TEST(Shimmer3RealStreams, TheLastPacketWithCrcIsPublished) {
   // LogAndStream ≥ 0.13.7 with 2-byte CRC (§1.2): the host's SET_CRC and the device's ack carry the
   // mode; the inquiry is given as --inquiry would give it.
   SessionOptions options;
-  options.shimmer_inquiry = doc::inquiry(64, kConfig, doc::gait_channels(false));
+  options.hints["inquiry"] = shimmer3::hex_text(doc::inquiry(64, kConfig, doc::gait_channels(false)));
   Sink sink;
   Shimmer3Session session(sink, options);
   session.on_bytes_out(Bytes{0x8B, 0x02});
@@ -198,7 +199,7 @@ TEST(Shimmer3RealStreams, ARawStreamWithoutItsInquirySaysWhatToPass) {
 
   // With the inquiry given, the same bytes decode (the flag the message names is the fix).
   SessionOptions options;
-  options.shimmer_inquiry = doc::inquiry(64, kConfig, doc::gait_channels(false));
+  options.hints["inquiry"] = shimmer3::hex_text(doc::inquiry(64, kConfig, doc::gait_channels(false)));
   const Decoded fixed = decode_bytes(stream, "shimmer3", options);
   ASSERT_TRUE(fixed.result) << fixed.result.error().message;
   EXPECT_EQ(fixed.result->samples, 1000u);
@@ -233,7 +234,7 @@ TEST(Shimmer3RealStreams, ARawStreamRecordedWithCrcDecodesWithoutFlags) {
 TEST(Shimmer3RealStreams, AWrongInquiryOrDriverIsNamed) {
   // An inquiry listing fewer channels than the packets carry: the sizes never fit.
   SessionOptions options;
-  options.shimmer_inquiry = doc::inquiry(64, kConfig, {0x00, 0x01, 0x02, 0x04, 0x05, 0x06});
+  options.hints["inquiry"] = shimmer3::hex_text(doc::inquiry(64, kConfig, {0x00, 0x01, 0x02, 0x04, 0x05, 0x06}));
   Bytes stream = raw_stream(200, 100);
   stream.erase(stream.begin(), stream.begin() + static_cast<std::ptrdiff_t>(
                                                     doc::inquiry(64, kConfig, doc::gait_channels(false)).size()));
@@ -333,7 +334,7 @@ void check_misaligned_stream(int crc_bytes) {
   const std::uint32_t first = 0xFFFFFF - 64 * 3000;  // wraps halfway
   Bytes stream;
   SessionOptions options;
-  options.shimmer_inquiry = doc::inquiry(64, kConfig, doc::gait_channels(false));
+  options.hints["inquiry"] = shimmer3::hex_text(doc::inquiry(64, kConfig, doc::gait_channels(false)));
   if (crc_bytes != 0) {
     Bytes ack = {0xFF};
     doc::append_crc(ack, crc_bytes);

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <gtest/gtest.h>
+#include <map>
 #include <set>
 
 namespace gaitd::drivers {
@@ -55,6 +56,36 @@ TEST(Registry, EachFamilyStoresAndChecksItsOwnKeys) {
   EXPECT_EQ(config.wr_range_g, 4.0);
   EXPECT_EQ(shimmer.find_key("wr_range_g")->store(config, 6.0), "must be 2, 4, 8 or 16 (got 6)");
   EXPECT_EQ(shimmer.find_key("wr_range_g")->store(config, true), "must be a number (got a boolean)");
+}
+
+// The decoding hints of a raw stream are the families' too: each family lists its flags, gaitctl
+// offers every flag once, and a hint given for a family that does not take it is refused by name.
+TEST(Registry, DecodeHintsAreTheFamiliesOwn) {
+  std::vector<std::string> flags;
+  for (const DecodeFlag& f : decode_flags()) {
+    std::string line = std::string(f.option->flag) + ":";
+    for (const std::string& family : f.families) line += " " + family;
+    flags.push_back(line);
+    EXPECT_NE(f.option->check, nullptr);
+  }
+  EXPECT_EQ(flags, (std::vector<std::string>{"output-mode: xsens-mti", "output-settings: xsens-mti",
+                                             "inquiry: shimmer3", "imu: shimmer3 shimmer3-sd",
+                                             "timestamp-bytes: shimmer3"}));
+  EXPECT_TRUE(check_hints("shimmer3", {{"inquiry", "ff 02 40 00"}, {"imu", "lsm303ahtr"}, {"timestamp-bytes", "2"}}));
+  EXPECT_TRUE(check_hints("xsens-mti", {{"output-mode", "0x4000"}, {"output-settings", "1"}}));
+  const auto refused = [](std::string_view driver, std::map<std::string, std::string> hints) {
+    auto checked = check_hints(driver, hints);
+    return checked ? std::string("accepted") : checked.error().message;
+  };
+  EXPECT_EQ(refused("xsens-mti", {{"inquiry", "ff"}}), "--inquiry: an option of shimmer3, not of xsens-mti");
+  EXPECT_EQ(refused("shimmer3-sd", {{"inquiry", "ff"}}), "--inquiry: an option of shimmer3, not of shimmer3-sd");
+  EXPECT_EQ(refused("shimmer3", {{"frobnicate", "1"}}), "--frobnicate: no family takes it, not of shimmer3");
+  EXPECT_EQ(refused("shimmer3", {{"imu", "lsm9ds1"}}), "--imu: must be lsm303dlhc or lsm303ahtr (got 'lsm9ds1')");
+  EXPECT_EQ(refused("shimmer3", {{"timestamp-bytes", "4"}}), "--timestamp-bytes: must be 2 or 3 (got '4')");
+  EXPECT_EQ(refused("shimmer3", {{"inquiry", "ff 0"}}), "--inquiry: odd number of hex digits");
+  EXPECT_EQ(refused("shimmer3", {{"inquiry", "zz"}}), "--inquiry: not a hex digit: 'z'");
+  EXPECT_EQ(refused("xsens-mti", {{"output-mode", "0x1FFFF"}}), "--output-mode: not an integer: 0x1FFFF");
+  EXPECT_EQ(refused("xsens-mti", {{"output-settings", "one"}}), "--output-settings: not an integer: one");
 }
 
 TEST(Registry, CheckConfigNamesTheKeyAndWhyAsSeparateFields) {

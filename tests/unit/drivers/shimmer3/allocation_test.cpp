@@ -3,6 +3,7 @@
 // in-stream responses and held timestamps.
 #include <gtest/gtest.h>
 
+#include "drivers/shimmer3/hints.hpp"
 #include "drivers/shimmer3/session.hpp"
 #include "test_support.hpp"
 #include "tests/support/counting_new.hpp"
@@ -63,7 +64,7 @@ void expect_no_allocation(Shimmer3Session& session, CountingSink& sink, int crc,
 TEST(Shimmer3Allocation, RawStreamWithoutCrc) {
   CountingSink sink;
   SessionOptions options;
-  options.shimmer_inquiry = make_inquiry(64, false, true, 2);
+  options.hints["inquiry"] = shimmer3::hex_text(make_inquiry(64, false, true, 2));
   Shimmer3Session session(sink, options);
   expect_no_allocation(session, sink, 0, true);
   EXPECT_GT(session.stats().resyncs, 0u);

@@ -1,4 +1,5 @@
 // Shimmer3Session: what it learns from both directions, and the samples it makes from data packets.
+#include "drivers/shimmer3/hints.hpp"
 #include "drivers/shimmer3/session.hpp"
 
 #include <gtest/gtest.h>
@@ -33,7 +34,7 @@ void feed(Shimmer3Session& s, const std::vector<std::uint8_t>& bytes, std::int64
 TEST(Shimmer3Session, RawStreamWithInquiryOption3ByteDlhc) {
   RecordingSink sink;
   SessionOptions options;
-  options.shimmer_inquiry = make_inquiry(64, false, false, 2);  // ±8 g
+  options.hints["inquiry"] = shimmer3::hex_text(make_inquiry(64, false, false, 2));  // ±8 g
   options.source = "/dev/rfcomm0";
   Shimmer3Session session(sink, options);
   ASSERT_EQ(sink.streams.size(), 2u);
@@ -86,9 +87,9 @@ TEST(Shimmer3Session, RawStreamWithInquiryOption3ByteDlhc) {
 TEST(Shimmer3Session, RawStream2ByteAhtrWithGyro) {
   RecordingSink sink;
   SessionOptions options;
-  options.shimmer_inquiry = make_inquiry(64, true, true, 1);  // AH code 1 = ±16 g
-  options.shimmer_imu = "lsm303ahtr";
-  options.shimmer_timestamp_bytes = 2;
+  options.hints["inquiry"] = shimmer3::hex_text(make_inquiry(64, true, true, 1));  // AH code 1 = ±16 g
+  options.hints["imu"] = "lsm303ahtr";
+  options.hints["timestamp-bytes"] = "2";
   Shimmer3Session session(sink, options);
   const int ln = sink.index_of("/accel_ln");
   const int wr = sink.index_of("/accel_wr");
@@ -129,8 +130,8 @@ TEST(Shimmer3Session, MagByteOrderDependsOnTheImuGeneration) {
   for (const bool ah : {false, true}) {
     RecordingSink sink;
     SessionOptions options;
-    options.shimmer_inquiry = concat({hex("ff 02 40 00 90 9b 39 08 09 01"), ah ? ids_ah : ids_dlhc});
-    options.shimmer_imu = ah ? "lsm303ahtr" : "lsm303dlhc";
+    options.hints["inquiry"] = shimmer3::hex_text(concat({hex("ff 02 40 00 90 9b 39 08 09 01"), ah ? ids_ah : ids_dlhc}));
+    options.hints["imu"] = ah ? "lsm303ahtr" : "lsm303dlhc";
     Shimmer3Session session(sink, options);
     session.on_bytes_in(packet, 0);
     session.finish(0);
@@ -289,7 +290,7 @@ TEST(Shimmer3Session, DeviceIdFromTheInfomemMac) {
 TEST(Shimmer3Session, ZeroFfAmbiguityResynchronises) {
   RecordingSink sink;
   SessionOptions options;
-  options.shimmer_inquiry = make_inquiry(64, false, false, 2);
+  options.hints["inquiry"] = shimmer3::hex_text(make_inquiry(64, false, false, 2));
   Shimmer3Session session(sink, options);
   std::vector<std::uint8_t> bytes;
   auto append = [&](const std::vector<std::uint8_t>& b) { bytes.insert(bytes.end(), b.begin(), b.end()); };
@@ -323,7 +324,7 @@ TEST(Shimmer3Session, ZeroFfAmbiguityResynchronises) {
 TEST(Shimmer3Session, EveryGarbageByteIsAccountedFor) {
   RecordingSink sink;
   SessionOptions options;
-  options.shimmer_inquiry = make_inquiry(64, false, false, 2, 0);
+  options.hints["inquiry"] = shimmer3::hex_text(make_inquiry(64, false, false, 2, 0));
   Shimmer3Session session(sink, options);
   std::mt19937 rng(7);
   std::vector<std::uint8_t> bytes(4096);
@@ -372,8 +373,8 @@ TEST(Shimmer3Session, CrcRejectsCorruptedPackets) {
 TEST(Shimmer3Session, WithoutCrcACorruptTimestampCostsOnePacketNotTwoSeconds) {
   RecordingSink sink;
   SessionOptions options;
-  options.shimmer_inquiry = make_inquiry(64, false, false, 2);
-  options.shimmer_timestamp_bytes = 2;
+  options.hints["inquiry"] = shimmer3::hex_text(make_inquiry(64, false, false, 2));
+  options.hints["timestamp-bytes"] = "2";
   Shimmer3Session session(sink, options);
   std::vector<std::uint8_t> bytes;
   for (int k = 0; k < 6; ++k) {
@@ -396,8 +397,8 @@ TEST(Shimmer3Session, WithoutCrcACorruptTimestampCostsOnePacketNotTwoSeconds) {
 TEST(Shimmer3Session, TwoDamagedTimestampsInARow) {
   RecordingSink sink;
   SessionOptions options;
-  options.shimmer_inquiry = make_inquiry(64, false, false, 2);
-  options.shimmer_timestamp_bytes = 2;
+  options.hints["inquiry"] = shimmer3::hex_text(make_inquiry(64, false, false, 2));
+  options.hints["timestamp-bytes"] = "2";
   Shimmer3Session session(sink, options);
   std::vector<std::uint8_t> bytes;
   for (int k = 0; k < 8; ++k) {
@@ -537,7 +538,7 @@ TEST(Shimmer3Session, TimestampPitfallsAreCountedNotFaked) {
 TEST(Shimmer3Session, SplitPointsDoNotChangeTheResult) {
   // A raw stream decodes the same however it is cut into reads.
   SessionOptions options;
-  options.shimmer_inquiry = make_inquiry(64, false, true, 2);
+  options.hints["inquiry"] = shimmer3::hex_text(make_inquiry(64, false, true, 2));
   std::vector<std::uint8_t> bytes;
   std::mt19937 rng(3);
   for (int k = 0; k < 200; ++k) {
@@ -577,16 +578,16 @@ TEST(Shimmer3Session, SplitPointsDoNotChangeTheResult) {
 TEST(Shimmer3Session, BadOptionsAreRefusedAtStartUp) {
   RecordingSink sink;
   SessionOptions imu;
-  imu.shimmer_imu = "lsm9ds1";
+  imu.hints["imu"] = "lsm9ds1";
   EXPECT_THROW(Shimmer3Session(sink, imu), std::invalid_argument);
   SessionOptions ts;
-  ts.shimmer_timestamp_bytes = 4;
+  ts.hints["timestamp-bytes"] = "4";
   EXPECT_THROW(Shimmer3Session(sink, ts), std::invalid_argument);
   SessionOptions inq;
-  inq.shimmer_inquiry = hex("ff 04 40 00");
+  inq.hints["inquiry"] = shimmer3::hex_text(hex("ff 04 40 00"));
   EXPECT_THROW(Shimmer3Session(sink, inq), std::invalid_argument);
   SessionOptions unknown;
-  unknown.shimmer_inquiry = hex("ff 02 40 00 90 9b 39 08 01 01 7f");
+  unknown.hints["inquiry"] = shimmer3::hex_text(hex("ff 02 40 00 90 9b 39 08 01 01 7f"));
   EXPECT_THROW(Shimmer3Session(sink, unknown), std::invalid_argument);
 }
 

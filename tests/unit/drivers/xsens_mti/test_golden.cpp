@@ -68,8 +68,8 @@ golden::MakeSession session_for(const Capture& c) {
   return [&c](SessionSink& sink) {
     SessionOptions options;
     if (c.mode != 0) {
-      options.xsens_output_mode = c.mode;
-      options.xsens_output_settings = c.settings;
+      options.hints["output-mode"] = std::to_string(c.mode);
+      options.hints["output-settings"] = std::to_string(c.settings);
     }
     return std::make_unique<XsensSession>(sink, options);
   };

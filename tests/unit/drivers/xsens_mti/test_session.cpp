@@ -74,8 +74,8 @@ TEST(XsensSession, LegacyWithoutConfigurationNeedsOptions) {
     EXPECT_NE(sink.messages[0].find("--output-mode"), std::string::npos);
   }
   SessionOptions options;
-  options.xsens_output_mode = om::kCalibrated;
-  options.xsens_output_settings = os::kTimestampSampleCounter;
+  options.hints["output-mode"] = std::to_string(om::kCalibrated);
+  options.hints["output-settings"] = std::to_string(os::kTimestampSampleCounter);
   RecordingSink sink;
   XsensSession session(sink, options);
   session.on_bytes_in(stream, 0);
@@ -87,8 +87,8 @@ TEST(XsensSession, LegacyWithoutConfigurationNeedsOptions) {
 
 TEST(XsensSession, LegacyLostSamplesFromCounterJumps) {
   SessionOptions options;
-  options.xsens_output_mode = om::kCalibrated;
-  options.xsens_output_settings = os::kTimestampSampleCounter;
+  options.hints["output-mode"] = std::to_string(om::kCalibrated);
+  options.hints["output-settings"] = std::to_string(os::kTimestampSampleCounter);
   RecordingSink sink;
   XsensSession session(sink, options);
   Bytes stream;
@@ -136,8 +136,8 @@ TEST(XsensSession, LearnsLegacyOutputFromHostRequestsAndEmptyAcks) {
 
 TEST(XsensSession, LegacyRawModeGivesCountsWithNominalCalibration) {
   SessionOptions options;
-  options.xsens_output_mode = om::kRaw;
-  options.xsens_output_settings = os::kTimestampSampleCounter;
+  options.hints["output-mode"] = std::to_string(om::kRaw);
+  options.hints["output-settings"] = std::to_string(os::kTimestampSampleCounter);
   RecordingSink sink;
   XsensSession session(sink, options);
   Bytes p;
