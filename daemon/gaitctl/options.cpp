@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <unistd.h>
 
-#include "daemon/gaitd/socket_path.hpp"
+#include "proto/cpp/gaitd_client.hpp"
 
 namespace gaitd::gaitctl {
 
@@ -20,7 +20,7 @@ void add_global_options(CLI::App& app, GlobalOptions& o) {
 }
 
 std::string GlobalOptions::socket_path() const {
-  return daemon::client_socket_path(socket, daemon::SocketEnvironment::current());
+  return client::default_socket_path(socket);
 }
 
 bool GlobalOptions::table() const {

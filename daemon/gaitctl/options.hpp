@@ -15,7 +15,7 @@ namespace gaitd::gaitctl {
 // subcommand (the subcommands fall through to it), so `gaitctl --socket P watch` and
 // `gaitctl watch --socket P` are the same. Only the client subcommands read them.
 struct GlobalOptions {
-  std::string socket;  // --socket PATH ("" = resolved like gaitd resolves it, daemon/gaitd/socket_path.hpp)
+  std::string socket;  // --socket PATH ("" = where gaitd listens: client::default_socket_path, PROTOCOL.md FRAMING)
   std::string format;  // --format table|json ("" = table when stdout is a terminal, NDJSON otherwise)
 
   std::string socket_path() const;

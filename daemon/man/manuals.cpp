@@ -14,8 +14,8 @@ const char* const kExitStatus =
 
 const char* const kSocketResolution =
     "The socket is the one given with \\fB\\-\\-socket\\fR, else \\fB$GAITD_SOCKET\\fR, else "
-    "\\fI$XDG_RUNTIME_DIR/gaitd/gaitd.sock\\fR when it exists (a gaitd started by hand), else "
-    "\\fI/run/gaitd/gaitd.sock\\fR (the system service; group \\fBgaitd\\fR).\n";
+    "\\fI$XDG_RUNTIME_DIR/gaitd/gaitd.sock\\fR or else \\fI/tmp/gaitd\\-UID/gaitd.sock\\fR when a socket is there "
+    "(a gaitd started by hand), else \\fI/run/gaitd/gaitd.sock\\fR (the system service; group \\fBgaitd\\fR).\n";
 
 }  // namespace
 

@@ -61,17 +61,48 @@ class ConnectionError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// The socket path as PROTOCOL.md "FRAMING" resolves it: explicit, $GAITD_SOCKET,
-// $XDG_RUNTIME_DIR/gaitd/gaitd.sock if it exists, /run/gaitd/gaitd.sock.
-inline std::string default_socket_path(const std::string& explicit_path = {}) {
-  if (!explicit_path.empty()) return explicit_path;
-  if (const char* env = std::getenv("GAITD_SOCKET"); env && *env) return env;
-  if (const char* runtime = std::getenv("XDG_RUNTIME_DIR"); runtime && *runtime) {
-    std::string user = std::string(runtime) + "/gaitd/gaitd.sock";
-    struct stat st {};
-    if (::stat(user.c_str(), &st) == 0) return user;
+// Where gaitd listens when nobody says (PROTOCOL.md "FRAMING"). gaitd builds its own listening path
+// from these same functions (daemon/gaitd/socket_path.cpp), so the two cannot drift apart.
+inline std::string user_socket_path(const std::string& xdg_runtime_dir) {
+  return xdg_runtime_dir + "/gaitd/gaitd.sock";  // a user's gaitd started by hand
+}
+inline std::string fallback_socket_path(unsigned uid) {
+  return "/tmp/gaitd-" + std::to_string(uid) + "/gaitd.sock";  // a user's gaitd without $XDG_RUNTIME_DIR
+}
+
+// What the resolution reads, injected so a test need not change the process's environment.
+struct SocketEnvironment {
+  std::string gaitd_socket;     // $GAITD_SOCKET
+  std::string xdg_runtime_dir;  // $XDG_RUNTIME_DIR
+  unsigned uid = 0;
+
+  static SocketEnvironment current() {
+    SocketEnvironment e;
+    if (const char* v = std::getenv("GAITD_SOCKET")) e.gaitd_socket = v;
+    if (const char* v = std::getenv("XDG_RUNTIME_DIR")) e.xdg_runtime_dir = v;
+    e.uid = static_cast<unsigned>(::getuid());
+    return e;
   }
+};
+
+// The socket path as PROTOCOL.md "FRAMING" resolves it: explicit, $GAITD_SOCKET, the first of
+// $XDG_RUNTIME_DIR/gaitd/gaitd.sock and /tmp/gaitd-UID/gaitd.sock that is a socket (a user's gaitd),
+// /run/gaitd/gaitd.sock (the system service). A file that is not a socket is no daemon.
+inline std::string resolve_socket_path(const std::string& explicit_path, const SocketEnvironment& env) {
+  if (!explicit_path.empty()) return explicit_path;
+  if (!env.gaitd_socket.empty()) return env.gaitd_socket;
+  const auto is_socket = [](const std::string& path) {
+    struct stat st {};
+    return ::stat(path.c_str(), &st) == 0 && S_ISSOCK(st.st_mode);
+  };
+  if (!env.xdg_runtime_dir.empty() && is_socket(user_socket_path(env.xdg_runtime_dir)))
+    return user_socket_path(env.xdg_runtime_dir);
+  if (is_socket(fallback_socket_path(env.uid))) return fallback_socket_path(env.uid);
   return kSystemSocket;
+}
+
+inline std::string default_socket_path(const std::string& explicit_path = {}) {
+  return resolve_socket_path(explicit_path, SocketEnvironment::current());
 }
 
 class Client {

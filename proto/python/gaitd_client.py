@@ -28,6 +28,7 @@ import itertools
 import json
 import os
 import socket
+import stat
 
 PROTO_MAJOR = 1
 MAX_LINE_BYTES = 64 * 1024  # including the newline, both directions (PROTOCOL.md "FRAMING")
@@ -56,19 +57,25 @@ class ConnectionClosed(Exception):
     """The server closed the connection."""
 
 
-def default_socket_path(explicit=None, environ=None):
-    """The socket path, resolved as PROTOCOL.md "FRAMING" says (explicit, $GAITD_SOCKET,
-    $XDG_RUNTIME_DIR/gaitd/gaitd.sock if it exists, /run/gaitd/gaitd.sock)."""
+def default_socket_path(explicit=None, environ=None, uid=None):
+    """The socket path, resolved as PROTOCOL.md "FRAMING" says: explicit, $GAITD_SOCKET, the first of
+    $XDG_RUNTIME_DIR/gaitd/gaitd.sock and /tmp/gaitd-UID/gaitd.sock that is a socket (a user's gaitd),
+    /run/gaitd/gaitd.sock. `environ` and `uid` default to the process's."""
     env = os.environ if environ is None else environ
     if explicit:
         return explicit
     if env.get("GAITD_SOCKET"):
         return env["GAITD_SOCKET"]
-    runtime = env.get("XDG_RUNTIME_DIR")
-    if runtime:
-        user = os.path.join(runtime, "gaitd", "gaitd.sock")
-        if os.path.exists(user):
-            return user
+    candidates = []
+    if env.get("XDG_RUNTIME_DIR"):
+        candidates.append(os.path.join(env["XDG_RUNTIME_DIR"], "gaitd", "gaitd.sock"))
+    candidates.append("/tmp/gaitd-%d/gaitd.sock" % (os.getuid() if uid is None else uid))
+    for path in candidates:
+        try:
+            if stat.S_ISSOCK(os.stat(path).st_mode):  # a file that is not a socket is no daemon
+                return path
+        except OSError:
+            pass
     return SYSTEM_SOCKET
 
 

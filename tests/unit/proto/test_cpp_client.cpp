@@ -2,6 +2,7 @@
 // answers with the real codec (parse_request and the encoders), so the client is tested against
 // exactly the bytes gaitd writes.
 #include <atomic>
+#include <cerrno>
 #include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -117,6 +118,24 @@ class TinyServer {
   std::jthread thread_;
 };
 
+// A listening Unix socket at `path` (its directory must exist); closed with the object.
+class Listener {
+ public:
+  explicit Listener(const std::string& path) {
+    fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+    EXPECT_EQ(::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0) << path << ": " << std::strerror(errno);
+    EXPECT_EQ(::listen(fd_, 1), 0);
+  }
+  ~Listener() { ::close(fd_); }
+  int fd() const { return fd_; }
+
+ private:
+  int fd_ = -1;
+};
+
 TEST(CppClient, TalksToTheRealCodec) {
   capture::testing::TempDir dir;
   TinyServer server(dir.path());
@@ -203,11 +222,49 @@ TEST(CppClient, DefaultSocketPath) {
   ::unsetenv("GAITD_SOCKET");
   capture::testing::TempDir dir;
   ::setenv("XDG_RUNTIME_DIR", dir.path().c_str(), 1);
-  EXPECT_EQ(client::default_socket_path(), client::kSystemSocket);
+  const bool user_fallback_exists = std::filesystem::exists(client::fallback_socket_path(::getuid()));
+  if (!user_fallback_exists) {
+    EXPECT_EQ(client::default_socket_path(), client::kSystemSocket);
+  }
   std::filesystem::create_directory(dir.path() / "gaitd");
-  capture::testing::write_bytes(dir.path() / "gaitd" / "gaitd.sock", {});
-  EXPECT_EQ(client::default_socket_path(), (dir.path() / "gaitd" / "gaitd.sock").string());
+  const std::string user = (dir.path() / "gaitd" / "gaitd.sock").string();
+  // A file that is not a socket is no daemon.
+  capture::testing::write_bytes(user, {});
+  if (!user_fallback_exists) {
+    EXPECT_EQ(client::default_socket_path(), client::kSystemSocket);
+  }
+  std::filesystem::remove(user);
+  {
+    Listener daemon(user);
+    EXPECT_EQ(client::default_socket_path(), user);
+  }
   ::unsetenv("XDG_RUNTIME_DIR");
+}
+
+TEST(CppClient, ResolvesTheUserDaemonWithoutXdgRuntimeDir) {
+  // gaitd started by a user without $XDG_RUNTIME_DIR listens at /tmp/gaitd-UID/gaitd.sock. An uid
+  // nobody has, so the test owns that directory.
+  client::SocketEnvironment env;
+  env.uid = 3'000'000'000u + static_cast<unsigned>(::getpid() % 1'000'000);
+  const std::filesystem::path socket = client::fallback_socket_path(env.uid);
+  EXPECT_EQ(socket.string(), "/tmp/gaitd-" + std::to_string(env.uid) + "/gaitd.sock");
+  std::filesystem::create_directories(socket.parent_path());
+  EXPECT_EQ(client::resolve_socket_path("", env), client::kSystemSocket);
+  {
+    Listener daemon(socket.string());
+    EXPECT_EQ(client::resolve_socket_path("", env), socket.string());
+    // The XDG path comes first once a daemon listens there too.
+    capture::testing::TempDir xdg;
+    env.xdg_runtime_dir = xdg.path().string();
+    EXPECT_EQ(client::resolve_socket_path("", env), socket.string());
+    std::filesystem::create_directory(xdg.path() / "gaitd");
+    Listener user(client::user_socket_path(env.xdg_runtime_dir));
+    EXPECT_EQ(client::resolve_socket_path("", env), client::user_socket_path(env.xdg_runtime_dir));
+    env.gaitd_socket = "/env.sock";
+    EXPECT_EQ(client::resolve_socket_path("", env), "/env.sock");
+    EXPECT_EQ(client::resolve_socket_path("/flag.sock", env), "/flag.sock");
+  }
+  std::filesystem::remove_all(socket.parent_path());
 }
 
 }  // namespace

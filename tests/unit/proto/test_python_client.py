@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -127,10 +128,27 @@ class ClientTest(WithServer):
         runtime = os.path.join(self.tmp.name, "run")
         os.makedirs(os.path.join(runtime, "gaitd"))
         env = {"XDG_RUNTIME_DIR": runtime}
-        self.assertEqual(gaitd_client.default_socket_path(None, env), "/run/gaitd/gaitd.sock")
-        open(os.path.join(runtime, "gaitd", "gaitd.sock"), "w").close()
-        self.assertEqual(gaitd_client.default_socket_path(None, env), os.path.join(runtime, "gaitd", "gaitd.sock"))
-        self.assertEqual(gaitd_client.default_socket_path(None, {}), "/run/gaitd/gaitd.sock")
+        nobody = 3000000000 + os.getpid() % 1000000  # an uid nobody has: /tmp/gaitd-UID is this test's
+        self.assertEqual(gaitd_client.default_socket_path(None, env, nobody), "/run/gaitd/gaitd.sock")
+        user = os.path.join(runtime, "gaitd", "gaitd.sock")
+        open(user, "w").close()  # a file that is not a socket is no daemon
+        self.assertEqual(gaitd_client.default_socket_path(None, env, nobody), "/run/gaitd/gaitd.sock")
+        os.remove(user)
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+            s.bind(user)
+            self.assertEqual(gaitd_client.default_socket_path(None, env, nobody), user)
+        os.remove(user)
+        self.assertEqual(gaitd_client.default_socket_path(None, {}, nobody), "/run/gaitd/gaitd.sock")
+        # Without XDG_RUNTIME_DIR a user's gaitd listens at /tmp/gaitd-UID/gaitd.sock.
+        fallback_dir = "/tmp/gaitd-%d" % nobody
+        os.makedirs(fallback_dir, exist_ok=True)
+        try:
+            with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+                s.bind(os.path.join(fallback_dir, "gaitd.sock"))
+                self.assertEqual(gaitd_client.default_socket_path(None, {}, nobody),
+                                 os.path.join(fallback_dir, "gaitd.sock"))
+        finally:
+            shutil.rmtree(fallback_dir, ignore_errors=True)
 
     def test_version_and_ping(self):
         with gaitd_client.Client(self.server.path, timeout=5) as c:
