@@ -3,7 +3,9 @@
 // exactly the bytes gaitd writes.
 #include <atomic>
 #include <cerrno>
+#include <functional>
 #include <gtest/gtest.h>
+#include <mutex>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <thread>
@@ -17,6 +19,11 @@
 
 namespace gaitd::proto {
 namespace {
+
+// The header is copied into labs' projects without gaitd's headers, so it states the protocol's
+// constants itself; they must be gaitd's.
+static_assert(client::kProtoMajor == kProtoMajor);
+static_assert(client::kMaxLineBytes == kMaxLineBytes);
 
 class TinyServer {
  public:
@@ -34,9 +41,18 @@ class TinyServer {
     ::close(listener_);
   }
   const std::string& path() const { return path_; }
+  // Every line sent so far, as sent (the bytes a client must hand on unchanged).
+  std::vector<std::string> sent() const {
+    std::lock_guard lock(mutex_);
+    return sent_;
+  }
 
  private:
-  static void send_all(int fd, const std::string& s) {
+  void send_all(int fd, const std::string& s) {
+    {
+      std::lock_guard lock(mutex_);
+      sent_.push_back(s.substr(0, s.size() - 1));
+    }
     std::size_t sent = 0;
     while (sent < s.size()) {
       const ssize_t n = ::send(fd, s.data() + sent, s.size() - sent, MSG_NOSIGNAL);
@@ -115,6 +131,8 @@ class TinyServer {
 
   std::string path_;
   int listener_ = -1;
+  mutable std::mutex mutex_;
+  std::vector<std::string> sent_;
   std::jthread thread_;
 };
 
@@ -187,7 +205,18 @@ TEST(CppClient, RefusesMissingDaemonAndOtherMajor) {
     client::Client c((dir.path() / "absent.sock").string());
     ADD_FAILURE() << "connected to nothing";
   } catch (const client::ConnectionError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot connect to gaitd at"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("absent.sock"), std::string::npos);
+    EXPECT_EQ(e.error_number(), ENOENT);  // for the caller's own hint ("is gaitd running?")
+  }
+  // A socket nobody listens on any more (a daemon that died) refuses.
+  const std::string stale = (dir.path() / "stale.sock").string();
+  { Listener gone(stale); }
+  try {
+    client::Client c(stale);
+    ADD_FAILURE() << "connected to a dead socket";
+  } catch (const client::ConnectionError& e) {
+    EXPECT_EQ(e.error_number(), ECONNREFUSED);
   }
   // A server whose banner is not VERSION 1.x is refused.
   const std::string path = (dir.path() / "v2.sock").string();
@@ -213,6 +242,130 @@ TEST(CppClient, RefusesMissingDaemonAndOtherMajor) {
   }
   server.join();
   ::close(listener);
+}
+
+// One connection on a real socket, served by `script` (which gets the accepted descriptor).
+class ScriptedServer {
+ public:
+  ScriptedServer(const std::filesystem::path& dir, std::function<void(int)> script)
+      : path_((dir / "scripted.sock").string()), listener_(path_) {
+    thread_ = std::jthread([this, script = std::move(script)] {
+      const int fd = ::accept4(listener_.fd(), nullptr, nullptr, SOCK_CLOEXEC);
+      if (fd < 0) return;
+      script(fd);
+      ::close(fd);
+    });
+  }
+  ~ScriptedServer() {
+    ::shutdown(listener_.fd(), SHUT_RDWR);  // wakes an accept nobody came to
+    thread_.join();
+  }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  Listener listener_;
+  std::jthread thread_;
+};
+
+void send_text(int fd, const std::string& s) {
+  (void)!::send(fd, s.data(), s.size(), MSG_NOSIGNAL);
+}
+
+// Waits until the client hangs up (its end of the test), so the server never closes first.
+void wait_for_hangup(int fd) {
+  char c;
+  while (::recv(fd, &c, 1, 0) > 0) {
+  }
+}
+
+TEST(CppClient, ObjectsKeepTheirLinesAsReceived) {
+  capture::testing::TempDir dir;
+  TinyServer server(dir.path());
+  client::Client c(server.path(), std::chrono::milliseconds(5000));
+
+  // The reply's line is the server's bytes: a JSON library would put "class" after "classes"
+  // when it printed the object again.
+  const client::ServerObject watch = c.request_object("watch", {{"classes", {"DISTANCE"}}});
+  EXPECT_EQ(watch.cls(), "WATCH");
+  EXPECT_EQ(watch.json["id"], 1);
+  std::vector<std::string> sent = server.sent();  // VERSION, DISTANCE, WATCH, DISTANCE
+  ASSERT_GE(sent.size(), 3u);
+  EXPECT_EQ(watch.line, sent[2]);
+  EXPECT_NE(watch.line, watch.json.dump());
+
+  // The DISTANCE that came before the reply was kept with its line, and the one after it too.
+  EXPECT_TRUE(c.has_pending());
+  const client::ServerObject first = c.read_object();
+  EXPECT_EQ(first.line, sent[1]);
+  EXPECT_EQ(first.json["segment"], 17);
+  const auto second = c.read_object_for(std::chrono::milliseconds(5000));
+  ASSERT_TRUE(second.has_value());
+  EXPECT_EQ(second->json["segment"], 18);
+  EXPECT_EQ(second->line, server.sent().at(3));
+
+  // An ERROR reply still throws, and carries its line.
+  try {
+    c.request_object("mark", {{"label", "x"}});
+    ADD_FAILURE() << "mark should have thrown";
+  } catch (const client::Error& e) {
+    EXPECT_EQ(e.code(), "no_stream");
+    sent = server.sent();
+    EXPECT_EQ(e.line(), sent.back());
+    EXPECT_EQ(e.reply()["id"], 2);
+  }
+}
+
+TEST(CppClient, ReadsWithATimeoutAndToleratesCarriageReturns) {
+  capture::testing::TempDir dir;
+  std::atomic<bool> go{false};
+  ScriptedServer server(dir.path(), [&](int fd) {
+    // CRLF endings and blank lines are tolerated (PROTOCOL.md "FRAMING"); the key order is the
+    // server's, whatever it is.
+    send_text(fd, "{\"class\":\"VERSION\",\"release\":\"x\",\"proto_major\":1,\"proto_minor\":4}\r\n\r\n");
+    send_text(fd, "{\"class\":\"MARK\",\"z\":1.50,\"a\":2}\r\n");
+    for (int i = 0; i < 2000 && !go; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    send_text(fd, "{\"class\":\"RECORD\",\"state\":\"stopped\"}\n");
+    wait_for_hangup(fd);
+  });
+  client::Client c(server.path(), std::chrono::milliseconds(5000));
+  EXPECT_EQ(c.version()["proto_minor"], 4);
+  const auto mark = c.read_object_for(std::chrono::milliseconds(5000));
+  ASSERT_TRUE(mark.has_value());
+  EXPECT_EQ(mark->line, "{\"class\":\"MARK\",\"z\":1.50,\"a\":2}");
+  EXPECT_EQ(mark->json["a"], 2);
+  // Nothing more until `go`: a read with a timeout says so instead of throwing or blocking.
+  EXPECT_FALSE(c.read_object_for(std::chrono::milliseconds(50)).has_value());
+  EXPECT_FALSE(c.read_object_for(std::chrono::milliseconds(0)).has_value());
+  go = true;
+  const auto record = c.read_object_for(std::chrono::milliseconds(5000));
+  ASSERT_TRUE(record.has_value());
+  EXPECT_EQ(record->cls(), "RECORD");
+}
+
+TEST(CppClient, ARequestWaitsForItsReplyAtMostTheTimeout) {
+  // A server that chatters but never answers: every read gets data, the reply never comes. The
+  // request gives up after the client's timeout in total, instead of waiting as long as the chatter.
+  capture::testing::TempDir dir;
+  std::atomic<bool> done{false};
+  ScriptedServer server(dir.path(), [&](int fd) {
+    send_text(fd, "{\"class\":\"VERSION\",\"release\":\"x\",\"proto_major\":1,\"proto_minor\":0}\n");
+    while (!done) {
+      send_text(fd, "{\"class\":\"DEVICE\",\"device\":\"d\",\"state\":\"connected\"}\n");
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  client::Client c(server.path(), std::chrono::milliseconds(300));
+  try {
+    c.request_object("ping");
+    ADD_FAILURE() << "a reply that never came was returned";
+  } catch (const client::ConnectionError& e) {
+    EXPECT_NE(std::string(e.what()).find("no reply to 'ping' from gaitd within 0.3 s"), std::string::npos) << e.what();
+    EXPECT_EQ(e.error_number(), 0);
+  }
+  done = true;
+  // The chatter that came meanwhile was kept, in order, for read().
+  EXPECT_EQ(c.read_object().cls(), "DEVICE");
 }
 
 TEST(CppClient, DefaultSocketPath) {
