@@ -1,60 +1,44 @@
 #pragma once
-// gaitctl's side of the socket protocol (proto/PROTOCOL.md): connect, read the VERSION banner,
-// send requests with an "id", read lines. Lines are kept as the server sent them so `--format json`
-// passes them through byte for byte (a JSON library would reorder keys and reprint numbers).
+// gaitctl's edge to gaitd. The socket, the framing and the VERSION check are the shipped client's
+// (proto/cpp/gaitd_client.hpp, the one labs copy); this adapter turns its exceptions into the
+// Expected results gaitctl's commands are written with, in one place (connection.cpp), and adds what
+// only a command-line tool says (where to look when there is no daemon).
 #include <chrono>
-#include <deque>
-#include <nlohmann/json.hpp>
-#include <optional>
 #include <string>
 
 #include "core/expected.hpp"
+#include "proto/cpp/gaitd_client.hpp"
 
 namespace gaitd::gaitctl {
 
-using Json = nlohmann::ordered_json;
+using Json = nlohmann::json;
 
-// One server object: the line as received (without '\n') and its parse.
-struct ServerObject {
-  std::string line;
-  Json json;
-  std::string cls() const { return json.value("class", std::string()); }
-};
+// One server object: the line as received (without '\n'), passed through by `--format json` byte
+// for byte, and its parse.
+using ServerObject = client::ServerObject;
 
 class Connection {
  public:
+  // How long gaitctl waits for the VERSION banner and for each request's reply.
+  static constexpr std::chrono::milliseconds kReplyTimeout{10000};
+
   // Connects to `path`, reads VERSION and checks the protocol major version.
   static Expected<Connection> open(const std::string& path);
 
-  Connection(Connection&& other) noexcept;
-  Connection& operator=(Connection&& other) noexcept;
-  Connection(const Connection&) = delete;
-  Connection& operator=(const Connection&) = delete;
-  ~Connection();
-
-  const Json& version() const { return version_; }
-  const std::string& path() const { return path_; }
+  const Json& version() const { return client_.version(); }
+  const std::string& path() const { return client_.path(); }
 
   // The next object: kept ones first (received while a request waited), then from the socket.
   // Errc::kClosed when gaitd closed the connection, kTimeout when `timeout` passed.
-  Expected<ServerObject> read(std::optional<std::chrono::milliseconds> timeout = std::nullopt);
+  Expected<ServerObject> read(std::chrono::milliseconds timeout);
 
   // Sends {"cmd": cmd, "id": n, …fields} and returns the reply carrying that id (an ERROR object
   // is a reply too). Objects that arrive meanwhile are kept for read().
-  Expected<ServerObject> request(const std::string& cmd, Json fields = Json::object(),
-                                 std::chrono::milliseconds timeout = std::chrono::seconds(10));
+  Expected<ServerObject> request(const std::string& cmd, Json fields = Json::object());
 
  private:
-  Connection(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
-  Expected<ServerObject> read_socket(std::optional<std::chrono::milliseconds> timeout);
-  Expected<void> send_line(const std::string& line);
-
-  int fd_ = -1;
-  std::string path_;
-  std::string buffer_;
-  std::deque<ServerObject> kept_;
-  Json version_;
-  std::int64_t next_id_ = 1;
+  explicit Connection(client::Client c) : client_(std::move(c)) {}
+  client::Client client_;
 };
 
 // Prints "gaitctl: <cmd>: <code>: <message>" for an ERROR reply and returns the exit code:
