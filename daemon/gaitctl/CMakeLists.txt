@@ -4,7 +4,9 @@ include(GNUInstallDirs)
 file(GLOB gaitctl_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM gaitctl_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(gaitctl_commands STATIC ${gaitctl_sources})
-target_link_libraries(gaitctl_commands PUBLIC gaitd_daemon gaitd_proto gaitd_warnings CLI11::CLI11 gaitd_man)
+# Configuration comes from gaitd_config; gaitd_daemon still brings the socket path, the simulated
+# devices and the emulate: port parser (until those leave daemon/gaitd).
+target_link_libraries(gaitctl_commands PUBLIC gaitd_config gaitd_daemon gaitd_proto gaitd_warnings CLI11::CLI11 gaitd_man)
 if(TARGET gaitd_offline)
   target_link_libraries(gaitctl_commands PUBLIC gaitd_offline)
 endif()

@@ -10,10 +10,11 @@
 #include <sstream>
 #include <vector>
 
+#include "daemon/config/config.hpp"
+#include "daemon/config/export.hpp"
 #include "daemon/gaitctl/command.hpp"
 #include "daemon/gaitctl/offline_options.hpp"
-#include "daemon/gaitd/config.hpp"
-#include "daemon/gaitd/config_export.hpp"
+#include "daemon/gaitd/device_manager.hpp"  // make_emulator, until it leaves the device manager
 #include "daemon/offline/analyzer.hpp"
 #include "daemon/offline/capture_feed.hpp"
 #include "daemon/offline/csv_feed.hpp"
@@ -100,7 +101,7 @@ int run_analyze(const AnalyzeCliOptions& o) {
   }
   if (!o.config.empty()) {
     try {
-      options.pipeline = daemon::load_config_file(o.config).pipeline;
+      options.pipeline = daemon::load_config_file(o.config, &daemon::make_emulator).pipeline;
       pipeline_source = o.config;
     } catch (const daemon::ConfigFileError& e) {
       return fail(kExitInput, e.what());

@@ -5,9 +5,10 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "daemon/config/config.hpp"
 #include "daemon/gaitctl/command.hpp"
 #include "daemon/gaitctl/offline_options.hpp"
-#include "daemon/gaitd/config.hpp"
+#include "daemon/gaitd/device_manager.hpp"  // make_emulator, until it leaves the device manager
 #include "daemon/offline/capture_feed.hpp"
 #include "daemon/offline/xdf_export.hpp"
 
@@ -52,7 +53,7 @@ int run_export(const ExportCliOptions& o) {
   core::PipelineConfig pipeline;
   try {
     if (!o.config.empty())
-      pipeline = daemon::load_config_file(o.config).pipeline;
+      pipeline = daemon::load_config_file(o.config, &daemon::make_emulator).pipeline;
     else if (auto recorded = capture_pipeline((*capture)->header().metadata_json, o.input))
       pipeline = *recorded;
   } catch (const daemon::ConfigFileError& e) {

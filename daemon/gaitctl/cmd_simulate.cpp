@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include "daemon/config/export.hpp"
 #include "daemon/gaitctl/command.hpp"
-#include "daemon/gaitd/config_export.hpp"
 #include "daemon/gaitd/daemon_backend.hpp"
 #include "daemon/gaitd/device_manager.hpp"
 #include "daemon/offline/simulate.hpp"

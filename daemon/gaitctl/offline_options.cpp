@@ -12,8 +12,7 @@
 #include <tuple>
 #include <unistd.h>
 
-#include "daemon/gaitd/config.hpp"
-
+#include "daemon/config/config.hpp"
 #include "daemon/gaitctl/command.hpp"
 
 namespace gaitd::gaitctl {

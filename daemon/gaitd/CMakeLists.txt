@@ -17,8 +17,8 @@ add_custom_command(
   VERBATIM)
 add_library(gaitd_daemon STATIC ${daemon_sources} ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
 target_link_libraries(gaitd_daemon
-  PUBLIC gaitd_offline gaitd_core gaitd_drivers gaitd_proto gaitd_warnings Boost::headers spdlog::spdlog
-         tomlplusplus::tomlplusplus CLI11::CLI11 gaitd_man PkgConfig::libsystemd PkgConfig::libmosquitto Threads::Threads)
+  PUBLIC gaitd_config gaitd_offline gaitd_core gaitd_drivers gaitd_proto gaitd_warnings Boost::headers spdlog::spdlog
+         CLI11::CLI11 gaitd_man PkgConfig::libsystemd PkgConfig::libmosquitto Threads::Threads)
 
 add_executable(gaitd main.cpp)
 target_link_libraries(gaitd PRIVATE gaitd_daemon gaitd_warnings)

@@ -6,6 +6,7 @@
 #include <system_error>
 #include <unistd.h>
 
+#include "daemon/gaitd/device_manager.hpp"
 #include "daemon/gaitd/logging.hpp"
 #include "daemon/gaitd/socket_path.hpp"
 #include "gaitd_version.hpp"
@@ -203,7 +204,7 @@ int gaitd_main(int argc, const char* const* argv) {
 
   DaemonConfig config;
   try {
-    config = load_config(options.config);
+    config = load_config(options.config, &make_emulator);
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "gaitd: %s\n", e.what());
     return 2;

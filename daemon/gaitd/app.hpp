@@ -6,10 +6,10 @@
 #include <optional>
 #include <string>
 
+#include "daemon/config/config.hpp"
 #include "daemon/gaitd/asio.hpp"
 #include "daemon/gaitd/backend.hpp"
 #include "daemon/gaitd/cli_options.hpp"
-#include "daemon/gaitd/config.hpp"
 #include "daemon/gaitd/http_server.hpp"
 #include "daemon/gaitd/mqtt_bridge.hpp"
 #include "daemon/gaitd/notify.hpp"

@@ -1,6 +1,6 @@
+#include "daemon/config/config.hpp"
 #include "daemon/gaitd/backend.hpp"
 #include "daemon/gaitd/cli_options.hpp"
-#include "daemon/gaitd/config.hpp"
 #include "daemon/gaitd/daemon_backend.hpp"
 #include "proto/capture/reader.hpp"
 

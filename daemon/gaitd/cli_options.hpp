@@ -8,7 +8,7 @@
 #include <variant>
 #include <vector>
 
-#include "daemon/gaitd/config.hpp"
+#include "daemon/config/config.hpp"
 
 namespace gaitd::daemon {
 

@@ -25,9 +25,9 @@
 #include <unordered_map>
 #include <vector>
 
+#include "daemon/config/config.hpp"
 #include "daemon/gaitd/asio.hpp"
 #include "daemon/gaitd/backend.hpp"
-#include "daemon/gaitd/config.hpp"
 #include "daemon/gaitd/session_stream.hpp"
 #include "proto/messages/request.hpp"
 #include "proto/messages/state.hpp"

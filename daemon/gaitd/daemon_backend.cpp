@@ -7,7 +7,7 @@
 #include <unistd.h>
 
 #include "core/clock.hpp"
-#include "daemon/gaitd/config_export.hpp"
+#include "daemon/config/export.hpp"
 #include "gaitd_version.hpp"
 #include "proto/messages/encode.hpp"
 

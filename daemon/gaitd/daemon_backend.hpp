@@ -11,9 +11,9 @@
 #include <vector>
 
 #include "core/pipeline/engine.hpp"
+#include "daemon/config/config.hpp"
 #include "daemon/gaitd/backend.hpp"
 #include "daemon/gaitd/cli_options.hpp"
-#include "daemon/gaitd/config.hpp"
 #include "daemon/gaitd/device_manager.hpp"
 #include "daemon/gaitd/recorder.hpp"
 #include "daemon/gaitd/replay_source.hpp"

@@ -14,8 +14,8 @@
 #include <string>
 
 #include "core/expected.hpp"
+#include "daemon/config/config.hpp"
 #include "daemon/gaitd/asio.hpp"
-#include "daemon/gaitd/config.hpp"
 #include "daemon/gaitd/server.hpp"
 
 namespace gaitd::daemon {

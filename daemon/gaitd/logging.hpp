@@ -8,7 +8,7 @@
 #include <string>
 #include <string_view>
 
-#include "daemon/gaitd/config.hpp"
+#include "daemon/config/config.hpp"
 
 namespace gaitd::daemon {
 

@@ -23,8 +23,8 @@
 #include <vector>
 
 #include "core/expected.hpp"
+#include "daemon/config/config.hpp"
 #include "daemon/gaitd/asio.hpp"
-#include "daemon/gaitd/config.hpp"
 #include "daemon/gaitd/server.hpp"
 
 struct mosquitto;

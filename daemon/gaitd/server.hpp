@@ -14,10 +14,10 @@
 #include <vector>
 
 #include "core/expected.hpp"
+#include "daemon/config/config.hpp"
 #include "daemon/gaitd/asio.hpp"
 #include "daemon/gaitd/backend.hpp"
 #include "daemon/gaitd/client_session.hpp"
-#include "daemon/gaitd/config.hpp"
 
 namespace gaitd::daemon {
 

@@ -24,7 +24,7 @@
 #include <vector>
 
 #include "core/pipeline/stream_pipeline.hpp"
-#include "daemon/gaitd/config.hpp"
+#include "daemon/config/config.hpp"
 #include "daemon/offline/analyzer.hpp"
 #include "daemon/offline/capture_feed.hpp"
 #include "daemon/offline/session_host.hpp"

@@ -51,7 +51,7 @@
 #include <vector>
 
 #include "core/pipeline/stream_pipeline.hpp"
-#include "daemon/gaitd/config.hpp"
+#include "daemon/config/config.hpp"
 #include "daemon/gaitd/daemon_backend.hpp"
 #include "daemon/gaitd/device_manager.hpp"
 #include "drivers/registry.hpp"

@@ -1,6 +1,6 @@
 // The configuration loader: every key, defaults, unknown keys, wrong types, out-of-range values and
 // cross-key checks, each error naming the file, the line and the key.
-#include "daemon/gaitd/config.hpp"
+#include "daemon/config/config.hpp"
 
 #include <cstdlib>
 #include <filesystem>
@@ -10,6 +10,7 @@
 #include <string>
 #include <sys/stat.h>
 
+#include "daemon/gaitd/device_manager.hpp"
 #include "drivers/registry.hpp"
 
 namespace gaitd::daemon {
@@ -18,7 +19,7 @@ namespace {
 using ::testing::HasSubstr;
 
 DaemonConfig parse(const std::string& text) {
-  return parse_config(text, "test.toml");
+  return parse_config(text, "test.toml", &make_emulator);
 }
 
 // The message of the ConfigError the text raises ("" when it parses).

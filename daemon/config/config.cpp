@@ -1,4 +1,4 @@
-#include "daemon/gaitd/config.hpp"
+#include "daemon/config/config.hpp"
 
 #include <algorithm>
 #include <arpa/inet.h>
@@ -15,7 +15,6 @@
 #include <toml++/toml.h>
 #include <utility>
 
-#include "daemon/gaitd/device_manager.hpp"
 #include "drivers/registry.hpp"
 #include "drivers/transport/port.hpp"
 
@@ -558,7 +557,7 @@ std::string other_families_key(const std::vector<std::string>& families) {
   return std::string("applies to driver") + (families.size() > 1 ? "s " : " ") + names + " only";
 }
 
-drivers::DeviceConfig read_device(TableReader r) {
+drivers::DeviceConfig read_device(TableReader r, EmulatorMaker make_emulator) {
   drivers::DeviceConfig d;
   const std::string live = drivers::driver_list(drivers::Families::kLive);
   const toml::node* driver_node = r.take("driver");
@@ -611,7 +610,7 @@ drivers::DeviceConfig read_device(TableReader r) {
   // emulate: port, the emulator itself are checked here too: a device thread would only retry.
   if (std::optional<drivers::ConfigProblem> problem = factory->check_config(d))
     r.fail(r.take(problem->key), problem->key, problem->why);
-  if (port->kind == drivers::PortSpec::Kind::kEmulate) {
+  if (port->kind == drivers::PortSpec::Kind::kEmulate && make_emulator != nullptr) {
     if (auto emulator = make_emulator(*factory, d.port); !emulator) r.fail(port_node, "port", emulator.error().message);
   }
   r.finish();
@@ -843,7 +842,7 @@ LogLevel LogConfig::level_of(std::string_view component) const {
   return level;
 }
 
-DaemonConfig parse_config(std::string_view text, const std::string& source) {
+DaemonConfig parse_config(std::string_view text, const std::string& source, EmulatorMaker make_emulator) {
   toml::table root;
   try {
     root = toml::parse(text, source);
@@ -871,7 +870,7 @@ DaemonConfig parse_config(std::string_view text, const std::string& source) {
     for (std::size_t i = 0; i < arr->size(); ++i) {
       const toml::table& t = *arr->get(i)->as_table();
       const std::string prefix = "device[" + std::to_string(i) + "]";
-      drivers::DeviceConfig d = read_device(TableReader(t, prefix, source));
+      drivers::DeviceConfig d = read_device(TableReader(t, prefix, source), make_emulator);
       if (!d.name.empty() && !names.insert(d.name).second)
         throw ConfigError(position(source, *t.get("name")) + ": " + prefix + ".name: \"" + d.name +
                           "\" is used by another device");
@@ -888,7 +887,7 @@ DaemonConfig parse_config(std::string_view text, const std::string& source) {
   return config;
 }
 
-DaemonConfig load_config_file(const std::filesystem::path& path) {
+DaemonConfig load_config_file(const std::filesystem::path& path, EmulatorMaker make_emulator) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw ConfigFileError(path.string() + ": is a directory, not a configuration file");
@@ -904,13 +903,13 @@ DaemonConfig load_config_file(const std::filesystem::path& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw ConfigFileError(path.string() + ": read error");
-  return parse_config(text.str(), path.string());
+  return parse_config(text.str(), path.string(), make_emulator);
 }
 
-DaemonConfig load_config(const std::optional<std::filesystem::path>& explicit_path) {
-  if (explicit_path) return load_config_file(*explicit_path);
+DaemonConfig load_config(const std::optional<std::filesystem::path>& explicit_path, EmulatorMaker make_emulator) {
+  if (explicit_path) return load_config_file(*explicit_path, make_emulator);
   std::error_code ec;
-  if (std::filesystem::exists(kDefaultConfigPath, ec)) return load_config_file(kDefaultConfigPath);
+  if (std::filesystem::exists(kDefaultConfigPath, ec)) return load_config_file(kDefaultConfigPath, make_emulator);
   return DaemonConfig{};
 }
 

@@ -1,4 +1,4 @@
-#include "daemon/gaitd/config_export.hpp"
+#include "daemon/config/export.hpp"
 
 #include <charconv>
 #include <sstream>

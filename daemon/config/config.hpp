@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <span>
 #include <stdexcept>
@@ -14,7 +15,10 @@
 #include <vector>
 
 #include "core/config.hpp"
+#include "core/expected.hpp"
 #include "drivers/device_config.hpp"
+#include "drivers/emulator.hpp"
+#include "drivers/registry.hpp"
 #include "proto/capture/naming.hpp"
 #include "proto/messages/classes.hpp"
 
@@ -137,13 +141,22 @@ struct DaemonConfig {
   std::vector<drivers::DeviceConfig> devices;
 };
 
+// Builds the emulator an `emulate:` port names (daemon::make_emulator); the error says what the port or
+// the family lacks. The loader builds one for every `emulate:` port so no bad port gets to run, but the
+// `emulate:` option parser lives with the device manager, which this library must not link: a caller
+// that may read [[device]] tables passes it. Without it an `emulate:` port is checked as a port only
+// (drivers::parse_port), which is enough for [pipeline]-only text such as a capture's pipeline_toml.
+using EmulatorMaker = Expected<std::unique_ptr<drivers::Emulator>> (*)(const drivers::DriverFactory& factory,
+                                                                       const std::string& port);
+
 // Parses TOML text; `source` names it in messages. Throws ConfigError.
-DaemonConfig parse_config(std::string_view text, const std::string& source);
+DaemonConfig parse_config(std::string_view text, const std::string& source, EmulatorMaker make_emulator = nullptr);
 // Reads and parses a file. Throws ConfigFileError (unreadable) or ConfigError.
-DaemonConfig load_config_file(const std::filesystem::path& path);
+DaemonConfig load_config_file(const std::filesystem::path& path, EmulatorMaker make_emulator = nullptr);
 // The configuration gaitd runs with: `explicit_path` if given (must exist), else the default path
 // if it exists, else the built-in defaults.
-DaemonConfig load_config(const std::optional<std::filesystem::path>& explicit_path);
+DaemonConfig load_config(const std::optional<std::filesystem::path>& explicit_path,
+                         EmulatorMaker make_emulator = nullptr);
 
 // Where captures go: [capture] directory if set, else $STATE_DIRECTORY/captures (systemd's
 // StateDirectory=, first entry), else $XDG_STATE_HOME/gaitd/captures, else

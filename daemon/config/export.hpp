@@ -8,8 +8,8 @@
 
 namespace gaitd::daemon {
 
-// A complete `[pipeline]` table (with its `[pipeline.segmentation]` and `[pipeline.ofi]`
-// sub-tables); parse_config(export_pipeline_toml(p)).pipeline == p for every valid p.
+// A complete `[pipeline]` table with its sub-tables; parse_config(export_pipeline_toml(p)).pipeline == p
+// for every valid p.
 std::string export_pipeline_toml(const core::PipelineConfig& pipeline);
 
 }  // namespace gaitd::daemon
