@@ -15,6 +15,7 @@
 #include <toml++/toml.h>
 #include <utility>
 
+#include "daemon/config/settings.hpp"
 #include "drivers/registry.hpp"
 #include "drivers/transport/port.hpp"
 
@@ -23,31 +24,6 @@ namespace {
 
 constexpr std::array<std::string_view, 7> kLogLevelNames = {"trace", "debug",    "info", "warn",
                                                             "error", "critical", "off"};
-
-// A numeric interval for messages and checks: "(0, 120]".
-struct Range {
-  double lo;
-  double hi;
-  bool lo_open = false;
-  bool hi_open = false;
-
-  bool contains(double v) const {
-    if (lo_open ? !(v > lo) : !(v >= lo)) return false;
-    if (hi_open ? !(v < hi) : !(v <= hi)) return false;
-    return true;
-  }
-  std::string describe() const {
-    std::ostringstream s;
-    s << (lo_open ? '(' : '[') << lo << ", ";
-    if (std::isinf(hi))
-      s << "∞)";
-    else
-      s << hi << (hi_open ? ')' : ']');
-    return s.str();
-  }
-};
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::string type_name(const toml::node& node) {
   switch (node.type()) {
@@ -187,14 +163,17 @@ class TableReader {
   const toml::node* choice(std::string_view key, E& out, const std::array<std::pair<std::string_view, E>, N>& choices) {
     const toml::node* n = take(key);
     if (n == nullptr) return nullptr;
-    const std::string v = string_value(n, key);
-    for (const auto& [name, value] : choices)
-      if (name == v) {
-        out = value;
-        return n;
-      }
     std::array<std::string_view, N> names;
     for (std::size_t i = 0; i < N; ++i) names[i] = choices[i].first;
+    out = choices[choice_index(n, key, names)].second;
+    return n;
+  }
+
+  // The position of the node's string among `names`.
+  std::size_t choice_index(const toml::node* n, std::string_view key, std::span<const std::string_view> names) const {
+    const std::string v = string_value(n, key);
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == v) return i;
     fail(n, key, "must be one of " + join(names) + " (got \"" + v + "\")");
   }
 
@@ -247,9 +226,6 @@ class TableReader {
   const std::string& file_;
   std::vector<std::string> known_;
 };
-
-const Range kPositive{0.0, kInf, true, false};
-const Range kNonNegative{0.0, kInf, false, false};
 
 std::string format_double(double v) {
   std::ostringstream s;
@@ -343,146 +319,47 @@ void read_log(TableReader r, LogConfig& l) {
   r.finish();
 }
 
-void read_segmentation(TableReader r, core::SegmentationConfig& s) {
-  using core::SegmentationMode;
-  r.choice("mode", s.mode,
-           std::array<std::pair<std::string_view, SegmentationMode>, 4>{{{"motion", SegmentationMode::kMotion},
-                                                                         {"fixed", SegmentationMode::kFixed},
-                                                                         {"marks", SegmentationMode::kMarks},
-                                                                         {"gait", SegmentationMode::kGait}}});
-  r.number("margin_s", s.margin_s, Range{0.0, 2.0});
-  r.number("max_segment_s", s.max_segment_s, Range{0.1, 120.0});
-  r.number("window_s", s.window_s, Range{0.0, 120.0, true});
-  r.number("onset_sigma", s.onset_sigma, Range{0.0, 1000.0, true});
-  r.number("still_sigma", s.still_sigma, Range{0.0, 1000.0, true});
-  r.number("end_velocity_fraction", s.end_velocity_fraction, Range{0.0, 1.0, true, true});
-  r.number("min_speed", s.min_speed, Range{0.0, 10.0});
-  r.number("rest_sigma", s.rest_sigma, Range{0.0, 1000.0, true});
-  r.number("rest_before_s", s.rest_before_s, Range{0.0, 10.0});
-  r.number("rest_after_s", s.rest_after_s, Range{0.0, 2.0});
-  r.number("rest_block_s", s.rest_block_s, Range{0.0, 10.0, true});
-  // A rule between two keys blames the one the file sets (the first if it sets both).
-  if (s.window_s > s.max_segment_s) {
-    if (r.written("window_s") || !r.written("max_segment_s"))
-      r.fail(r.take("window_s"), "window_s",
-             "must not exceed max_segment_s (" + format_double(s.max_segment_s) + " s)");
-    r.fail(r.take("max_segment_s"), "max_segment_s", "must be at least window_s (" + format_double(s.window_s) + " s)");
-  }
-  if (2.0 * s.margin_s >= s.max_segment_s) {
-    if (r.written("margin_s") || !r.written("max_segment_s"))
-      r.fail(r.take("margin_s"), "margin_s",
-             "twice the margin must be shorter than max_segment_s (" + format_double(s.max_segment_s) + " s)");
-    r.fail(r.take("max_segment_s"), "max_segment_s",
-           "must be longer than twice margin_s (" + format_double(s.margin_s) + " s)");
-  }
-  if (s.still_sigma > s.onset_sigma) {
-    if (r.written("still_sigma") || !r.written("onset_sigma"))
-      r.fail(r.take("still_sigma"), "still_sigma",
-             "must not exceed onset_sigma (" + format_double(s.onset_sigma) + "): still would never end motion");
-    r.fail(r.take("onset_sigma"), "onset_sigma",
-           "must be at least still_sigma (" + format_double(s.still_sigma) + "): still would never end motion");
-  }
-  r.finish();
-}
-
-void read_still(TableReader r, core::StillConfig& s) {
-  r.number("window_s", s.window_s, Range{0.0, 1.0, true});
-  r.number("gamma", s.gamma, Range{0.0, 1e12, true});
-  r.number("acc_noise_floor", s.acc_noise_floor, Range{0.0, 100.0, true});
-  r.number("gyro_noise_floor", s.gyro_noise_floor, Range{0.0, 10.0, true});
-  r.finish();
-}
-
-void read_attitude(TableReader r, core::AttitudeConfig& a) {
-  using core::AttitudeSource;
-  r.choice("source", a.source,
-           std::array<std::pair<std::string_view, AttitudeSource>, 3>{{{"auto", AttitudeSource::kAuto},
-                                                                      {"gyro", AttitudeSource::kGyro},
-                                                                      {"accelerometer", AttitudeSource::kAccelerometer}}});
-  r.number("rest_min_s", a.rest_min_s, Range{0.0, 60.0, true});
-  r.number("bias_tau_s", a.bias_tau_s, Range{0.0, 1e6, true});
-  r.number("drift_limit_deg", a.drift_limit_deg, Range{0.0, 180.0, true});
-  r.number("tilt_limit_deg", a.tilt_limit_deg, Range{0.0, 180.0, true});
-  r.number("mag_norm_tolerance", a.mag_norm_tolerance, Range{0.0, 10.0});
-  r.number("mag_dip_tolerance_deg", a.mag_dip_tolerance_deg, Range{0.0, 90.0});
-  r.number("mag_heading_tau_s", a.mag_heading_tau_s, Range{0.0, 1e6, true});
-  r.number("gyro_saturation_fraction", a.gyro_saturation_fraction, Range{0.0, 0.5, false, true});
-  r.number("acc_bias_min_rotation_deg", a.acc_bias_min_rotation_deg, Range{0.0, 180.0});
-  r.number("acc_bias_max", a.acc_bias_max, Range{0.0, 100.0});
-  r.finish();
-}
-
-void read_gait(TableReader r, core::GaitConfig& g) {
-  r.number("min_stance_s", g.min_stance_s, Range{0.0, 10.0, true});
-  r.number("max_half_stance_s", g.max_half_stance_s, Range{0.0, 10.0, true});
-  r.number("min_swing_s", g.min_swing_s, Range{0.0, 10.0, true});
-  r.number("max_stride_s", g.max_stride_s, Range{0.1, 120.0});
-  r.number("bout_gap_s", g.bout_gap_s, Range{0.0, 3600.0, true});
-  r.number("min_stride_m", g.min_stride_m, Range{0.0, 100.0});
-  r.number("max_stance_speed", g.max_stance_speed, Range{0.0, 100.0, true});
-  r.number("stance_certain_s", g.stance_certain_s, Range{0.0, 10.0});
-  r.number("core_rate", g.core_rate, Range{0.0, 100.0});
-  r.number("max_clip_s", g.max_clip_s, Range{0.0, 10.0});
-  r.finish();
-}
-
-void read_ofi(TableReader r, core::OfiConfig& o) {
-  r.optional_number("fc", o.fc, Range{0.0, 1000.0, true});
-  r.number("fc_min", o.fc_min, Range{0.0, 1000.0, true});
-  r.number("fc_max", o.fc_max, Range{0.0, 1000.0, true});
-  r.integer("grid", o.grid, 2, 10000);
-  r.number("tol", o.tol, Range{0.0, 1.0, true, true});
-  r.number("close", o.close, Range{0.0, 1.0, true});
-  r.number("beta", o.beta, Range{0.0, 10.0, true});
-  r.number("cap_factor", o.cap_factor, Range{0.0, 10.0, true});
-  r.number("closure_sigmas", o.closure_sigmas, Range{0.0, 100.0});
-  r.number("blend_sigmas", o.blend_sigmas, Range{0.0, 100.0});
-  if (!(o.fc_min < o.fc_max)) {
-    if (r.written("fc_max") || !r.written("fc_min"))
-      r.fail(r.take("fc_max"), "fc_max", "must be greater than fc_min (" + format_double(o.fc_min) + " Hz)");
-    r.fail(r.take("fc_min"), "fc_min", "must be less than fc_max (" + format_double(o.fc_max) + " Hz)");
-  }
-  r.finish();
-}
-
-void read_pipeline(TableReader r, core::PipelineConfig& p) {
-  if (const toml::node* n = r.take("methods")) {
-    // "all" or a list of names; a string list is the common case, "all" the default.
-    core::MethodSet set;
-    bool all = false;
-    auto add = [&](const toml::node* at, const std::string& name) {
-      if (name == "all") {
-        if (!set.empty()) r.fail(at, "methods", "\"all\" already includes every method: list it alone");
-        for (core::Method m : core::kAllMethods) set.insert(m);
-        all = true;
-        return;
-      }
-      if (all) r.fail(at, "methods", "\"all\" already includes \"" + name + "\": list it alone");
-      const auto m = core::parse_method(name);
-      if (!m) {
-        std::array<std::string_view, core::kMethodCount + 1> names;
-        for (std::size_t i = 0; i < core::kMethodCount; ++i) names[i] = core::method_name(core::kAllMethods[i]);
-        names[core::kMethodCount] = "all";
-        r.fail(at, "methods", "unknown method \"" + name + "\" (known: " + join(names) + ")");
-      }
-      if (set.contains(*m)) r.fail(at, "methods", "lists \"" + name + "\" twice");
-      set.insert(*m);
-    };
-    if (n->as_string() != nullptr) {
-      add(n, n->as_string()->get());
-    } else if (const auto* arr = n->as_array()) {
-      for (const toml::node& item : *arr) {
-        if (item.as_string() == nullptr)
-          r.fail(&item, "methods",
-                 "must be \"all\" or an array of method names (an element is " + type_name(item) + ")");
-        add(&item, item.as_string()->get());
-      }
-    } else {
-      r.fail(n, "methods", "must be \"all\" or an array of method names (got " + type_name(*n) + ")");
+// pipeline.methods: "all" or a list of names; a string list is the common case, "all" the default.
+void read_methods(TableReader& r, core::PipelineConfig& p) {
+  const toml::node* n = r.take("methods");
+  if (n == nullptr) return;
+  core::MethodSet set;
+  bool all = false;
+  auto add = [&](const toml::node* at, const std::string& name) {
+    if (name == "all") {
+      if (!set.empty()) r.fail(at, "methods", "\"all\" already includes every method: list it alone");
+      for (core::Method m : core::kAllMethods) set.insert(m);
+      all = true;
+      return;
     }
-    if (set.empty()) r.fail(n, "methods", "must name at least one method");
-    p.methods = set;
+    if (all) r.fail(at, "methods", "\"all\" already includes \"" + name + "\": list it alone");
+    const auto m = core::parse_method(name);
+    if (!m) {
+      std::array<std::string_view, core::kMethodCount + 1> names;
+      for (std::size_t i = 0; i < core::kMethodCount; ++i) names[i] = core::method_name(core::kAllMethods[i]);
+      names[core::kMethodCount] = "all";
+      r.fail(at, "methods", "unknown method \"" + name + "\" (known: " + join(names) + ")");
+    }
+    if (set.contains(*m)) r.fail(at, "methods", "lists \"" + name + "\" twice");
+    set.insert(*m);
+  };
+  if (n->as_string() != nullptr) {
+    add(n, n->as_string()->get());
+  } else if (const auto* arr = n->as_array()) {
+    for (const toml::node& item : *arr) {
+      if (item.as_string() == nullptr)
+        r.fail(&item, "methods", "must be \"all\" or an array of method names (an element is " + type_name(item) + ")");
+      add(&item, item.as_string()->get());
+    }
+  } else {
+    r.fail(n, "methods", "must be \"all\" or an array of method names (got " + type_name(*n) + ")");
   }
+  if (set.empty()) r.fail(n, "methods", "must name at least one method");
+  p.methods = set;
+}
+
+// pipeline.primary, after pipeline.methods (it must be one of them).
+void read_primary(TableReader& r, core::PipelineConfig& p) {
   const toml::node* primary_node = nullptr;
   if (const toml::node* n = r.take("primary")) {
     const std::string name = r.string_value(n, "primary");
@@ -494,28 +371,83 @@ void read_pipeline(TableReader r, core::PipelineConfig& p) {
   if (!p.methods.contains(p.primary))
     r.fail(primary_node != nullptr ? primary_node : r.take("methods"), "primary",
            "method \"" + std::string(core::method_name(p.primary)) + "\" is not in pipeline.methods");
-  using core::Axis;
-  r.choice("axis", p.axis,
-           std::array<std::pair<std::string_view, Axis>, 4>{
-               {{"x", Axis::kX}, {"y", Axis::kY}, {"z", Axis::kZ}, {"travel", Axis::kTravel}}});
-  r.number("calib_window_s", p.calib_window_s, Range{0.05, 60.0});
-  r.number("calib_min_window_s", p.calib_min_window_s, Range{0.05, 60.0});
-  if (p.calib_min_window_s > p.calib_window_s) {
-    if (r.written("calib_min_window_s") || !r.written("calib_window_s"))
-      r.fail(r.take("calib_min_window_s"), "calib_min_window_s",
-             "must not exceed calib_window_s (" + format_double(p.calib_window_s) + " s)");
-    r.fail(r.take("calib_window_s"), "calib_window_s",
-           "must be at least calib_min_window_s (" + format_double(p.calib_min_window_s) + " s)");
+}
+
+// One setting of settings.cpp's table, with the type and range checks it declares.
+void read_setting(TableReader& r, const Setting& s, core::PipelineConfig& p) {
+  struct Read {
+    TableReader& r;
+    const Setting& s;
+    core::PipelineConfig& p;
+    void operator()(const NumberMember& m) const { r.number(s.key, m.of(p), s.range); }
+    void operator()(const OptionalNumberMember& m) const { r.optional_number(s.key, m.of(p), s.range); }
+    void operator()(const IntegerMember& m) const {
+      r.integer(s.key, m.of(p), static_cast<std::int64_t>(s.range.lo), static_cast<std::int64_t>(s.range.hi));
+    }
+    void operator()(const ChoiceMember& m) const {
+      if (const toml::node* n = r.take(s.key)) m.set(p, r.choice_index(n, s.key, s.choices));
+    }
+    void operator()(const MethodsMember&) const { read_methods(r, p); }
+    void operator()(const PrimaryMember&) const { read_primary(r, p); }
+  };
+  std::visit(Read{r, s, p}, s.member);
+}
+
+// A rule between keys `a` and `b` is broken: blame `a` if the file sets it (or sets neither), else `b`.
+[[noreturn]] void blame(TableReader& r, std::string_view a, const std::string& why_a, std::string_view b,
+                        const std::string& why_b) {
+  if (r.written(a) || !r.written(b)) r.fail(r.take(a), a, why_a);
+  r.fail(r.take(b), b, why_b);
+}
+
+// The rules between two keys of one table.
+void check_rules(TableReader& r, std::string_view table, const core::PipelineConfig& p) {
+  if (table == "pipeline") {
+    if (p.calib_min_window_s > p.calib_window_s)
+      blame(r, "calib_min_window_s", "must not exceed calib_window_s (" + format_double(p.calib_window_s) + " s)",
+            "calib_window_s", "must be at least calib_min_window_s (" + format_double(p.calib_min_window_s) + " s)");
+  } else if (table == "pipeline.segmentation") {
+    const core::SegmentationConfig& s = p.segmentation;
+    if (s.window_s > s.max_segment_s)
+      blame(r, "window_s", "must not exceed max_segment_s (" + format_double(s.max_segment_s) + " s)", "max_segment_s",
+            "must be at least window_s (" + format_double(s.window_s) + " s)");
+    if (2.0 * s.margin_s >= s.max_segment_s)
+      blame(r, "margin_s",
+            "twice the margin must be shorter than max_segment_s (" + format_double(s.max_segment_s) + " s)",
+            "max_segment_s", "must be longer than twice margin_s (" + format_double(s.margin_s) + " s)");
+    if (s.still_sigma > s.onset_sigma)
+      blame(r, "still_sigma",
+            "must not exceed onset_sigma (" + format_double(s.onset_sigma) + "): still would never end motion",
+            "onset_sigma",
+            "must be at least still_sigma (" + format_double(s.still_sigma) + "): still would never end motion");
+  } else if (table == "pipeline.ofi") {
+    if (!(p.ofi.fc_min < p.ofi.fc_max))
+      blame(r, "fc_max", "must be greater than fc_min (" + format_double(p.ofi.fc_min) + " Hz)", "fc_min",
+            "must be less than fc_max (" + format_double(p.ofi.fc_max) + " Hz)");
   }
-  r.optional_number("ddi_window_s", p.ddi_window_s, Range{0.0, 60.0, true});
-  r.number("saturation_fraction", p.saturation_fraction, Range{0.0, 0.5, false, true});
-  if (const toml::table* t = r.subtable("segmentation"))
-    read_segmentation(TableReader(*t, r.full("segmentation"), r.file()), p.segmentation);
-  if (const toml::table* t = r.subtable("ofi")) read_ofi(TableReader(*t, r.full("ofi"), r.file()), p.ofi);
-  if (const toml::table* t = r.subtable("still")) read_still(TableReader(*t, r.full("still"), r.file()), p.still);
-  if (const toml::table* t = r.subtable("attitude"))
-    read_attitude(TableReader(*t, r.full("attitude"), r.file()), p.attitude);
-  if (const toml::table* t = r.subtable("gait")) read_gait(TableReader(*t, r.full("gait"), r.file()), p.gait);
+}
+
+void read_settings(TableReader& r, std::string_view table, core::PipelineConfig& p) {
+  for (const Setting& s : pipeline_settings())
+    if (s.table == table) read_setting(r, s, p);
+  check_rules(r, table, p);
+}
+
+// [pipeline] and its sub-tables, as settings.cpp lists them.
+void read_pipeline(TableReader r, core::PipelineConfig& p) {
+  constexpr std::string_view kPrefix = "pipeline.";
+  for (std::string_view table : pipeline_tables()) {
+    if (table == "pipeline") {
+      read_settings(r, table, p);
+      continue;
+    }
+    const std::string_view name = table.substr(kPrefix.size());
+    if (const toml::table* t = r.subtable(name)) {
+      TableReader sub(*t, r.full(name), r.file());
+      read_settings(sub, table, p);
+      sub.finish();
+    }
+  }
   if (p.ddi_window_s && 2.0 * *p.ddi_window_s >= p.segmentation.max_segment_s)
     r.fail(r.take("ddi_window_s"), "ddi_window_s",
            "twice the window must be shorter than segmentation.max_segment_s (" +

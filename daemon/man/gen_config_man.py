@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
-"""gaitd.toml(5) from docs/CONFIGURATION.md, the one place every key, default and range is written
-(the loader in daemon/gaitd/config.cpp checks keys one by one and keeps no table of them).
+"""gaitd.toml(5) from docs/CONFIGURATION.md, where every key, default and range is written (the
+[pipeline] tables there are generated from daemon/config/settings.cpp, the table the loader reads by).
 
     gen_config_man.py CONFIGURATION.md RELEASE > gaitd.toml.5
 
 Markdown as the document uses it: #/##/### headings, paragraphs, `- ` lists, ``` blocks, tables
-(| key | type | default | allowed | meaning |, one .TP entry per row), `code`, **bold**, *italic*,
-[text](link). Anything else passes through as text. Standard library only."""
+(| key | type | unit | default | allowed | meaning |, unit optional, one .TP entry per row), `code`,
+**bold**, *italic*, [text](link), <!-- comments --> on a line of their own (left out). Anything else
+passes through as text. Standard library only."""
 
 import re
 import sys
@@ -61,6 +62,8 @@ def table(rows, out):
         facts = []
         if values.get("type"):
             facts.append(values["type"])
+        if values.get("unit"):
+            facts.append("unit " + values["unit"])
         if values.get("default"):
             facts.append("default " + values["default"])
         if values.get("allowed"):
@@ -68,7 +71,7 @@ def table(rows, out):
         if facts:
             out.append(inline("(" + "; ".join(facts) + ")"))
             out.append(".br")
-        rest = [v for k, v in values.items() if k not in ("key", "type", "default", "allowed") and v]
+        rest = [v for k, v in values.items() if k not in ("key", "type", "unit", "default", "allowed") and v]
         out.append(inline(" ".join(rest)))
 
 
@@ -107,6 +110,8 @@ def convert(markdown, release):
             else:
                 out.append('%s "%s"' % (".SH" if level == 2 else ".SS", inline(title).replace('"', "")))
             started = True
+        elif line.startswith("<!--") and line.rstrip().endswith("-->"):
+            pass
         elif line.startswith("|"):
             flush()
             rows = []

@@ -1,6 +1,11 @@
 # The service shell: configuration, command line, logging, sd_notify, server, gaitctl.
 gaitd_test(test_daemon_config SOURCES config_test.cpp socket_path_test.cpp cli_test.cpp port_resolver_test.cpp
            device_manager_backoff_test.cpp LIBS gaitd_daemon LABELS unit)
+# The [pipeline] setting descriptors, against gaitd_config alone (the library needs nothing of the
+# service), and docs/CONFIGURATION.md's tables against them.
+gaitd_test(test_config_settings SOURCES config_settings_test.cpp LIBS gaitd_config LABELS unit)
+add_test(NAME test_config_doc COMMAND gaitd_config_doc --check ${PROJECT_SOURCE_DIR}/docs/CONFIGURATION.md)
+set_tests_properties(test_config_doc PROPERTIES LABELS unit TIMEOUT 60)
 gaitd_test(test_daemon_server SOURCES server_test.cpp LIBS gaitd_daemon LABELS unit concurrency)
 gaitd_test(test_daemon_device_link SOURCES device_link_test.cpp LIBS gaitd_daemon LABELS unit)
 # The real gaitd binary: socket activation, sd_notify, signals, exit codes.
