@@ -10,8 +10,7 @@
 #include <tuple>
 #include <unistd.h>
 
-#include "daemon/gaitd/config.hpp"
-
+#include "daemon/config/config.hpp"
 #include "daemon/gaitctl/command.hpp"
 #include "drivers/registry.hpp"
 
