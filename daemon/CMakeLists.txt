@@ -1,5 +1,6 @@
 # gaitd (the service) and gaitctl (client and offline tool).
 add_subdirectory(offline)
+add_subdirectory(study)
 add_subdirectory(man)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gaitctl/CMakeLists.txt)
   add_subdirectory(gaitctl)

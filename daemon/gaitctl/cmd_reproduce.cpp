@@ -6,14 +6,14 @@
 #include <memory>
 
 #include "daemon/gaitctl/command.hpp"
-#include "daemon/offline/reproduce.hpp"
+#include "daemon/study/reproduce.hpp"
 
 namespace gaitd::gaitctl {
 namespace {
 
 struct ReproduceCliOptions {
   bool paper = false;
-  offline::ReproduceArgs args;
+  study::ReproduceArgs args;
 };
 
 Run setup(CLI::App& sub, const GlobalOptions& /*global*/) {
@@ -34,7 +34,7 @@ Run setup(CLI::App& sub, const GlobalOptions& /*global*/) {
   sub.add_option("--report", o->args.report_html, "write the self-contained HTML report");
   sub.add_flag("--fit-profiles", o->args.fit, "fit the paper-fit profiles to Table A1 and print the parameters");
   sub.add_flag("--quiet", o->args.quiet, "no progress on stderr");
-  return [o] { return offline::run_reproduce(o->args, std::cout, std::cerr); };
+  return [o] { return study::run_reproduce(o->args, std::cout, std::cerr); };
 }
 
 }  // namespace

@@ -1,19 +1,14 @@
 #pragma once
-// Self-contained HTML reports (inline SVG, inline CSS, no scripts, no external assets) for
-// `gaitctl reproduce --report` and `gaitctl analyze --report`. How to read them: docs/REPORT.md.
+// `gaitctl analyze --report`: a self-contained HTML report (inline SVG, inline CSS, no scripts, no
+// external assets). How to read it: docs/REPORT.md. (The paper reproduction's report is
+// daemon/study/reproduction_report.hpp.)
 #include <string>
 #include <vector>
 
 #include "core/expected.hpp"
 #include "daemon/offline/analyzer.hpp"
-#include "daemon/offline/reproduce.hpp"
 
 namespace gaitd::offline {
-
-// The paper reproduction: Figures 4 (static RMS vs integration time per method, with the a·t³ fits),
-// 5 (motion RMS vs time per sensor, short and large range), 7 (per-segment displacement profiles of
-// every method), 8 (mean acceleration ±2σ), and the tables with the paper's values and ratios.
-std::string render_reproduction_report(const Reproduction& result, const PaperTables& paper);
 
 // What the analysis report says about where its numbers come from (its header): a report is filed
 // in a lab notebook, so it names the input, the devices and sensors, the configuration, the

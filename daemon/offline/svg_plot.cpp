@@ -294,4 +294,18 @@ std::string SvgPlot::render(int width, int height) const {
   return svg.str();
 }
 
+SvgSeries envelope_series(const std::string& label, const std::string& colour, double fs,
+                          const std::vector<double>& mean, const std::vector<double>& sd) {
+  SvgSeries s;
+  s.label = label;
+  s.color = colour;
+  for (std::size_t k = 0; k < mean.size(); ++k) {
+    s.x.push_back(static_cast<double>(k) / fs);
+    s.y.push_back(mean[k]);
+    s.lo.push_back(mean[k] - 2 * sd[k]);
+    s.hi.push_back(mean[k] + 2 * sd[k]);
+  }
+  return s;
+}
+
 }  // namespace gaitd::offline

@@ -47,4 +47,8 @@ std::string xml_escape(const std::string& text);
 // A qualitative palette (colour-blind friendly, Okabe–Ito).
 const std::string& palette(std::size_t index);
 
+// A band of mean ± 2·sd around the mean, sampled at fs from t = 0 (the envelope plots of both reports).
+SvgSeries envelope_series(const std::string& label, const std::string& colour, double fs,
+                          const std::vector<double>& mean, const std::vector<double>& sd);
+
 }  // namespace gaitd::offline

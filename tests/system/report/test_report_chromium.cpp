@@ -9,10 +9,15 @@
 #include <sstream>
 
 #include "daemon/offline/report.hpp"
-#include "daemon/offline/reproduce.hpp"
+#include "daemon/study/reproduction_report.hpp"
 
 namespace gaitd::offline {
 namespace {
+
+using study::load_paper_tables;
+using study::render_reproduction_report;
+using study::reproduce_paper;
+using study::ReproduceOptions;
 
 std::string run(const std::string& command, int* status) {
   std::string out;

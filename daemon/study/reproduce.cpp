@@ -1,4 +1,4 @@
-#include "daemon/offline/reproduce.hpp"
+#include "daemon/study/reproduce.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -16,10 +16,11 @@
 #include "core/sim/paper_fit.hpp"
 #include "core/sim/scenario.hpp"
 #include "daemon/offline/report.hpp"
+#include "daemon/study/reproduction_report.hpp"
 #include "drivers/registry.hpp"
 #include "drivers/transport/emulated_transport.hpp"
 
-namespace gaitd::offline {
+namespace gaitd::study {
 
 namespace paper_data {
 extern const std::string_view kTable2;
@@ -982,7 +983,7 @@ int run_reproduce(const ReproduceArgs& args, std::ostream& out, std::ostream& er
       return 1;
     }
   if (!args.report_html.empty()) {
-    if (auto ok = write_report_file(args.report_html, render_reproduction_report(*result, *paper)); !ok) {
+    if (auto ok = offline::write_report_file(args.report_html, render_reproduction_report(*result, *paper)); !ok) {
       err << "reproduce: " << ok.error().message << '\n';
       return 1;
     }
@@ -990,4 +991,4 @@ int run_reproduce(const ReproduceArgs& args, std::ostream& out, std::ostream& er
   return 0;
 }
 
-}  // namespace gaitd::offline
+}  // namespace gaitd::study

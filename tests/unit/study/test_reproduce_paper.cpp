@@ -10,9 +10,9 @@
 #include <gtest/gtest.h>
 #include <iostream>
 
-#include "daemon/offline/reproduce.hpp"
+#include "daemon/study/reproduce.hpp"
 
-namespace gaitd::offline {
+namespace gaitd::study {
 namespace {
 
 using core::Method;
@@ -262,4 +262,4 @@ TEST_F(ReproducePaperSeeds, MainMethodsWithinFourAndAHalfPercentAtOnePointSevenS
 }
 
 }  // namespace
-}  // namespace gaitd::offline
+}  // namespace gaitd::study

@@ -23,7 +23,7 @@
 #include "core/expected.hpp"
 #include "core/sensor.hpp"
 
-namespace gaitd::offline {
+namespace gaitd::study {
 
 // The paper's five methods, in its column order (LRI is the multiplicative reset of METHODS.md).
 inline constexpr std::array<core::Method, 5> kPaperMethods = {
@@ -192,4 +192,4 @@ struct ReproduceArgs {
 // The command: exit codes per DESIGN.md §4 (0 ok, 1 runtime failure, 2 usage).
 int run_reproduce(const ReproduceArgs& args, std::ostream& out, std::ostream& err);
 
-}  // namespace gaitd::offline
+}  // namespace gaitd::study
