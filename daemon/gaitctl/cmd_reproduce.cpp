@@ -6,7 +6,7 @@
 #include <memory>
 
 #include "daemon/gaitctl/command.hpp"
-#include "daemon/study/reproduce.hpp"
+#include "daemon/study/command.hpp"
 
 namespace gaitd::gaitctl {
 namespace {

@@ -3,66 +3,29 @@
 // simulator inside each family's emulator produces device bytes, the family's real Driver runs its
 // handshake over an EmulatedTransport in simulated time (drivers/transport/emulated_transport.hpp),
 // its Session decodes the stream, and the daemon's StreamPipeline calibrates, segments and estimates.
-//   §4.1 static: long rest recordings of XS, LS, WR cut into fixed windows τ (Table A1 analogue), with
-//        the analytic static model (core/sim/paper_fit.hpp) next to the simulated values, and the
-//        fit RMS² = a·t³ on τ ∈ {0.2, 0.4, 0.8, 1.6} s.
-//   §4.2 motion: Table 2 experiments 1–8, N strokes per experiment and sensor, signed errors against
-//        the simulator's ground truth (Tables A2–A7 analogue: RMS, mean and SD separately), mean
-//        acceleration peaks in the motion direction (Table 5 analogue), quality flags.
+// This header is the study's options and results and reproduce_paper(), which runs both studies:
+//   §4.1 static (static_study.hpp): long rest recordings of XS, LS, WR cut into fixed windows τ
+//        (Table A1 analogue), with the analytic static model (core/sim/paper_fit.hpp) next to the
+//        simulated values, and the fit RMS² = a·t³ on τ ∈ {0.2, 0.4, 0.8, 1.6} s.
+//   §4.2 motion (motion_study.hpp): Table 2 experiments 1–8, N strokes per experiment and sensor,
+//        signed errors against the simulator's ground truth (Tables A2–A7 analogue: RMS, mean and
+//        SD separately), mean acceleration peaks in the motion direction (Table 5 analogue), flags.
+// The devices and runs: harness.hpp; the paper's tables: paper_tables.hpp; the Markdown and CSV
+// output: tables.hpp; the HTML report: reproduction_report.hpp; the command: command.hpp.
 // RMS is the ordinary sqrt(mean(e²)); the seed's Eq. 3 writes a 1/M outside the square root, a typo
 // (it would shrink with M; its own tables do not).
 #include <array>
 #include <cstdint>
 #include <functional>
-#include <ostream>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "core/estimate/method.hpp"
 #include "core/expected.hpp"
-#include "core/sensor.hpp"
+#include "daemon/study/paper_tables.hpp"
 
 namespace gaitd::study {
-
-// The paper's five methods, in its column order (LRI is the multiplicative reset of METHODS.md).
-inline constexpr std::array<core::Method, 5> kPaperMethods = {
-    core::Method::kCms, core::Method::kLri, core::Method::kMsi, core::Method::kOfi, core::Method::kDdi};
-
-// The seed paper's tables (tests/data/paper/*.csv, compiled into the binary).
-struct PaperTables {
-  struct Static {  // Table A1
-    double window_s = 0.0;
-    std::string sensor;             // "xs", "ls", "wr"
-    std::array<double, 5> rms_m{};  // kPaperMethods order
-  };
-  struct Motion {  // Tables A2–A7
-    std::string sensor;
-    int experiment = 0;  // the Table 2 experiment of that row
-    double time_s = 0.0;
-    std::array<double, 5> rms_m{};
-  };
-  struct Experiment {  // Table 2
-    int id = 0;
-    double distance_m = 0.0, speed_m_s = 0.0, nominal_s = 0.0, effective_s = 0.0;
-  };
-  struct Peaks {  // Table 5
-    std::string sensor;
-    std::array<double, 8> max{}, min{};  // m/s², experiments 1–8
-  };
-  std::vector<Static> statics;
-  std::vector<Motion> motion;
-  std::vector<Experiment> experiments;
-  std::vector<Peaks> peaks;
-
-  const Static* find_static(std::string_view sensor, double window_s) const;
-  const Motion* find_motion(std::string_view sensor, int experiment) const;
-  const Experiment* find_experiment(int id) const;
-  const Peaks* find_peaks(std::string_view sensor) const;
-};
-
-// Parses the embedded CSVs (kCorrupt naming the table and line on a malformed row).
-Expected<PaperTables> load_paper_tables();
 
 struct ReproduceOptions {
   int repetitions = 50;  // strokes per experiment and sensor
@@ -156,40 +119,5 @@ using Progress = std::function<void(std::string_view)>;
 
 // Errors: unknown sensor/profile, a driver or emulator that is not available, a handshake failure.
 Expected<Reproduction> reproduce_paper(const ReproduceOptions& options, const Progress& progress = {});
-
-// What a reproduction measures each sensor with, for the report's header: the emulated device
-// family and model, the stream, the rate, and the simulated sensor (model, range, bandwidth).
-struct SensorDescription {
-  std::string id;              // "xs", "ls", "wr"
-  std::string driver;          // "xsens-mti", "shimmer3"
-  std::string emulator_model;  // "mti-legacy", "" = the family's default
-  std::string stream;          // stream name suffix, "/acc"
-  double rate_hz = 0.0;
-  core::SensorInfo sensor;  // of the profile options.profile selects
-};
-std::vector<SensorDescription> describe_sensors(const ReproduceOptions& options);
-
-// Why the 40 cm (Experiments 5–8) errors are far below the paper's, for the tables and the report
-// (docs/VALIDATION.md "What does not match").
-extern const char* const kLargeRangeNote;
-
-// CSV files (static.csv, motion.csv, peaks.csv, fits.csv) and tables.md in `dir` (created).
-Expected<void> write_tables(const Reproduction& result, const PaperTables& paper, const std::string& dir);
-std::string markdown_tables(const Reproduction& result, const PaperTables& paper);
-
-// The fit of the paper-fit profiles (core/sim/paper_fit.hpp) against Table A1, printed with the
-// constants to commit.
-Expected<void> fit_profiles(const PaperTables& paper, double static_duration_s, std::ostream& out);
-
-struct ReproduceArgs {
-  ReproduceOptions options;
-  std::string output_dir;   // "" = no files
-  std::string report_html;  // "" = no report
-  bool fit = false;         // --fit-profiles
-  bool quiet = false;
-};
-
-// The command: exit codes per DESIGN.md §4 (0 ok, 1 runtime failure, 2 usage).
-int run_reproduce(const ReproduceArgs& args, std::ostream& out, std::ostream& err);
 
 }  // namespace gaitd::study

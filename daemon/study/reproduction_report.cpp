@@ -8,7 +8,8 @@
 
 #include "daemon/offline/html_page.hpp"
 #include "daemon/offline/svg_plot.hpp"
-#include "daemon/study/reproduce.hpp"
+#include "daemon/study/harness.hpp"
+#include "daemon/study/tables.hpp"
 #include "gaitd_version.hpp"
 
 namespace gaitd::study {
@@ -269,7 +270,6 @@ std::string markdown_to_html_tables(const std::string& md) {
   return out.str();
 }
 
-
 // The header: what was run, on what (emulated) devices and sensors, with which settings, by which
 // software, when; there is no input file (the simulator is the source).
 std::string reproduction_header(const Reproduction& r) {
@@ -289,8 +289,9 @@ std::string reproduction_header(const Reproduction& r) {
   for (const auto& d : describe_sensors(r.options)) {
     devices += (devices.empty() ? "" : "<br>") + upper(d.id) + ": " + xml_escape(d.driver) + " emulator" +
                (d.emulator_model.empty() ? "" : " <code>" + xml_escape(d.emulator_model) + "</code>") + ", stream *" +
-               xml_escape(d.stream) + " at " + format_number(d.rate_hz) + " Hz; sensor " + xml_escape(d.sensor.model) + ", ±" +
-               format_number(d.sensor.range, 3) + " m/s², bandwidth " + format_number(d.sensor.bandwidth_hz, 3) + " Hz, noise " +
+               xml_escape(d.stream) + " at " + format_number(d.rate_hz) + " Hz; sensor " + xml_escape(d.sensor.model) +
+               ", ±" + format_number(d.sensor.range, 3) + " m/s², bandwidth " +
+               format_number(d.sensor.bandwidth_hz, 3) + " Hz, noise " +
                format_number(d.sensor.noise_density / 9.80665 * 1e6, 3) + " µg/√Hz";
   }
   row("devices and sensors", devices);

@@ -11,6 +11,7 @@
 #include <iostream>
 
 #include "daemon/study/reproduce.hpp"
+#include "daemon/study/tables.hpp"
 
 namespace gaitd::study {
 namespace {

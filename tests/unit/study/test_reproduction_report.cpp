@@ -4,7 +4,7 @@
 #include <cctype>
 
 #include "daemon/study/reproduction_report.hpp"
-#include "daemon/study/reproduce.hpp"
+#include "daemon/study/tables.hpp"
 #include "gaitd_version.hpp"
 
 namespace gaitd::study {
