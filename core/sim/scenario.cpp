@@ -7,6 +7,7 @@
 #include <numbers>
 #include <random>
 
+#include "core/sim/paper_tables.hpp"
 #include "core/sim/random.hpp"
 #include "core/sim/spec_options.hpp"
 
@@ -15,30 +16,8 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-// Table 2 (tests/data/paper/table2_experiments.csv): distance (cm) and effective integration time
-// (s), which includes the 0.05 s margins before and after the motion.
-struct Experiment {
-  double distance_cm;
-  double effective_time_s;
-};
-constexpr std::array<Experiment, 8> kTable2 = {{
-    {4, 4.1},
-    {4, 1.7},
-    {4, 0.9},
-    {4, 0.5},
-    {40, 4.1},
-    {40, 1.7},
-    {40, 0.9},
-    {40, 0.625},
-}};
+// Table 2's effective integration time includes 0.05 s margins before and after the motion.
 constexpr double kPaperMargin = 0.05;
-
-// Table 5 (tests/data/paper/table5_peaks.csv), LS and WR rows: mean acceleration (max) and
-// deceleration (min) peaks, m/s². The XS rows are attenuated by its 30 Hz band limit (seed §4.2).
-constexpr std::array<double, 8> kLsMax = {0.9805, 1.6469, 2.2670, 3.3490, 4.0066, 9.1446, 15.6015, 15.5820};
-constexpr std::array<double, 8> kLsMin = {-0.4294, -0.9382, -1.5896, -2.7457, -2.4712, -7.9310, -13.6501, -12.8897};
-constexpr std::array<double, 8> kWrMax = {0.9986, 1.6834, 2.3463, 3.2971, 4.0536, 9.1247, 15.5784, 15.5756};
-constexpr std::array<double, 8> kWrMin = {-0.4785, -0.8659, -1.5780, -2.7507, -2.4107, -7.9810, -10.6316, -10.6652};
 
 // vcom (Table 1 vCOM: 2.2–6 cm in 0.5–0.9 s): bouts of a few steps with standing in between.
 constexpr double kVcomLeadRest = 2.5;
@@ -113,15 +92,23 @@ double max_rise(const MotionPiece& p) {
 Expected<PaperStroke> paper_stroke(int experiment) {
   if (experiment < 1 || experiment > 8)
     return make_error(Errc::kOutOfRange, "paper experiment " + std::to_string(experiment) + " is not in 1..8");
+  // The paper's tables (core/sim/paper_tables.hpp, from tests/data/paper): Table 2's distance and
+  // effective time, Table 5's LS and WR peaks (the XS rows are attenuated by its 30 Hz band limit,
+  // seed §4.2). The shape check of load_paper_tables() guarantees every row looked up here.
+  const Expected<PaperTables>& tables = paper_tables();
+  if (!tables) return make_error(tables.error().code, "the paper's tables: " + tables.error().message);
+  const PaperTables::Experiment& row = *tables->find_experiment(experiment);
+  const PaperTables::Peaks& ls = *tables->find_peaks("ls");
+  const PaperTables::Peaks& wr = *tables->find_peaks("wr");
   const auto i = static_cast<std::size_t>(experiment - 1);
   PaperStroke s;
   s.experiment = experiment;
-  s.distance = kTable2[i].distance_cm / 100.0;
-  s.motion_time = kTable2[i].effective_time_s - 2.0 * kPaperMargin;
-  s.peak_acc = (kLsMax[i] + kWrMax[i]) / 2.0;
+  s.distance = row.distance_m;
+  s.motion_time = row.effective_s - 2.0 * kPaperMargin;
+  s.peak_acc = (ls.max[i] + wr.max[i]) / 2.0;
   // WR's deceleration peak is truncated near −10 m/s² in Experiments 7–8 (seed §4.2, Figure 8):
   // the LS row is the better estimate of the true deceleration there.
-  s.peak_dec = experiment <= 6 ? -(kLsMin[i] + kWrMin[i]) / 2.0 : -kLsMin[i];
+  s.peak_dec = experiment <= 6 ? -(ls.min[i] + wr.min[i]) / 2.0 : -ls.min[i];
   // D = V·(T0 − (t_a + t_d)/2) with t_a = 2V/p_a, t_d = 2V/p_d: k·V² − T0·V + D = 0,
   // k = 1/p_a + 1/p_d. The smaller root leaves a non-negative cruise; this form avoids cancellation.
   const double k = 1.0 / s.peak_acc + 1.0 / s.peak_dec;
@@ -187,7 +174,9 @@ Expected<Scenario> Scenario::parse(std::string_view spec, std::uint64_t seed) {
     }
     double t = kPaperLeadRest;
     for (int e = experiment == 0 ? 1 : experiment; e <= (experiment == 0 ? 8 : experiment); ++e) {
-      const PaperStroke stroke = *paper_stroke(e);
+      auto made = paper_stroke(e);
+      if (!made) return made.error();
+      const PaperStroke stroke = *made;
       s.add_stroke(stroke, t, +1.0);
       t += stroke.motion_time + kPaperRest;
       s.add_stroke(stroke, t, -1.0);

@@ -1,7 +1,7 @@
 #include "daemon/study/command.hpp"
 
 #include "daemon/offline/report.hpp"
-#include "daemon/study/paper_tables.hpp"
+#include "core/sim/paper_tables.hpp"
 #include "daemon/study/reproduction_report.hpp"
 #include "daemon/study/static_study.hpp"
 #include "daemon/study/tables.hpp"

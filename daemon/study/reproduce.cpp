@@ -6,7 +6,7 @@
 
 #include "daemon/study/harness.hpp"
 #include "daemon/study/motion_study.hpp"
-#include "daemon/study/paper_tables.hpp"
+#include "core/sim/paper_tables.hpp"
 #include "daemon/study/static_study.hpp"
 
 namespace gaitd::study {

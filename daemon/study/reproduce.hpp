@@ -10,7 +10,7 @@
 //   §4.2 motion (motion_study.hpp): Table 2 experiments 1–8, N strokes per experiment and sensor,
 //        signed errors against the simulator's ground truth (Tables A2–A7 analogue: RMS, mean and
 //        SD separately), mean acceleration peaks in the motion direction (Table 5 analogue), flags.
-// The devices and runs: harness.hpp; the paper's tables: paper_tables.hpp; the Markdown and CSV
+// The devices and runs: harness.hpp; the paper's tables: core/sim/paper_tables.hpp; the Markdown and CSV
 // output: tables.hpp; the HTML report: reproduction_report.hpp; the command: command.hpp.
 // RMS is the ordinary sqrt(mean(e²)); the seed's Eq. 3 writes a 1/M outside the square root, a typo
 // (it would shrink with M; its own tables do not).
@@ -23,9 +23,14 @@
 
 #include "core/estimate/method.hpp"
 #include "core/expected.hpp"
-#include "daemon/study/paper_tables.hpp"
+#include "core/sim/paper_tables.hpp"
 
 namespace gaitd::study {
+
+// The paper's tables are the simulator's (its paper scenario builds its strokes from them).
+using core::sim::kPaperMethods;
+using core::sim::load_paper_tables;
+using core::sim::PaperTables;
 
 struct ReproduceOptions {
   int repetitions = 50;  // strokes per experiment and sensor

@@ -5,7 +5,7 @@
 #include <ostream>
 
 #include "core/expected.hpp"
-#include "daemon/study/paper_tables.hpp"
+#include "core/sim/paper_tables.hpp"
 #include "daemon/study/reproduce.hpp"
 
 namespace gaitd::study {

@@ -4,7 +4,7 @@
 #include <string>
 
 #include "core/expected.hpp"
-#include "daemon/study/paper_tables.hpp"
+#include "core/sim/paper_tables.hpp"
 #include "daemon/study/reproduce.hpp"
 
 namespace gaitd::study {

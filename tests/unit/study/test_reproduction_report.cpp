@@ -1,5 +1,5 @@
 // The paper reproduction's outputs: the HTML report (structure a browser needs to draw; the
-// chromium rendering itself is tests/system/report), the Markdown tables and the embedded paper tables.
+// chromium rendering itself is tests/system/report) and the Markdown tables.
 #include <gtest/gtest.h>
 #include <cctype>
 
@@ -111,22 +111,6 @@ TEST(Report, MarkdownTablesCarryPaperValuesRatiosAndFlags) {
   EXPECT_EQ(md.find("| 0 / 0.73 (0) |"), std::string::npos);
   EXPECT_NE(md.find("Why the 40 cm errors"), std::string::npos);
   EXPECT_NE(md.find("15.6"), std::string::npos);  // Table 5 LS max, experiment 7
-}
-
-TEST(PaperTables, EmbeddedCsvsParse) {
-  auto paper = load_paper_tables();
-  ASSERT_TRUE(paper) << paper.error().message;
-  EXPECT_EQ(paper->statics.size(), 24u);
-  EXPECT_EQ(paper->motion.size(), 24u);
-  EXPECT_EQ(paper->experiments.size(), 8u);
-  EXPECT_EQ(paper->peaks.size(), 3u);
-  const auto* a1 = paper->find_static("ls", 4.0);
-  ASSERT_NE(a1, nullptr);
-  EXPECT_DOUBLE_EQ(a1->rms_m[0], 11.2698e-3);
-  const auto* exp8 = paper->find_motion("wr", 8);
-  ASSERT_NE(exp8, nullptr);
-  EXPECT_DOUBLE_EQ(exp8->rms_m[2], 0.0023);
-  EXPECT_DOUBLE_EQ(paper->find_peaks("xs")->min[6], -15.4089);
 }
 
 }  // namespace

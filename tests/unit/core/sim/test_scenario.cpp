@@ -32,7 +32,8 @@ TEST(Scenario, RejectsUnknownNamesWithAMessage) {
   }
 }
 
-// The embedded constants are the paper's: Table 2 distances and times, Table 5 LS/WR peaks.
+// The strokes are the paper's: Table 2 distances and times, Table 5 LS/WR peaks (read here from the
+// CSV files by the tests' own reader, not by core/sim/paper_tables.hpp).
 TEST(PaperStroke, FollowsTables2And5) {
   const auto t2 = test::read_paper_table("table2_experiments.csv");
   const auto t5 = test::read_paper_table("table5_peaks.csv");
