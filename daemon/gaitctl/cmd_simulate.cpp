@@ -10,10 +10,9 @@
 
 #include "daemon/gaitctl/command.hpp"
 #include "daemon/gaitd/config_export.hpp"
-#include "daemon/gaitd/daemon_backend.hpp"
-#include "daemon/gaitd/device_manager.hpp"
 #include "daemon/offline/simulate.hpp"
 #include "drivers/registry.hpp"
+#include "drivers/transport/port.hpp"
 #include "gaitd_version.hpp"
 #include "proto/capture/writer.hpp"
 
@@ -50,13 +49,13 @@ int run_simulate(const SimulateCliOptions& o) {
   request.emulator.repeat = true;
   request.duration_s = o.duration;
   core::PipelineConfig pipeline;
-  if (daemon::walk_scenario(o.scenario)) {
-    // The walker's feet, as `gaitd --simulate=walk` puts them (daemon::simulated_devices): a
+  if (offline::walk_scenario(o.scenario)) {
+    // The walker's feet, as `gaitd --simulate=walk` puts them (offline::simulated_devices): a
     // foot-worthy sensor (±16 g, gyro) at its rate, and the pipeline in gait mode along the
     // direction of travel, recorded in the capture so that `gaitctl analyze` finds strides.
-    for (const drivers::DeviceConfig& walker : daemon::simulated_devices(o.scenario)) {
+    for (const drivers::DeviceConfig& walker : offline::simulated_devices(o.scenario)) {
       if (walker.driver != o.device) continue;
-      auto emulated = daemon::parse_emulated_port(walker.port);
+      auto emulated = drivers::parse_emulated_port(walker.port);
       if (!emulated) return fail(kExitRuntime, emulated.error().message);
       if (o.model.empty()) request.emulator.model = emulated->model;
       request.emulator.sensor = emulated->sensor;

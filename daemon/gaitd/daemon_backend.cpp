@@ -8,6 +8,7 @@
 
 #include "core/clock.hpp"
 #include "daemon/gaitd/config_export.hpp"
+#include "daemon/offline/simulate.hpp"
 #include "gaitd_version.hpp"
 #include "proto/messages/encode.hpp"
 
@@ -66,38 +67,10 @@ std::string error_reply(proto::ErrorCode code, const std::string& message, const
 
 }  // namespace
 
-bool walk_scenario(const std::string& scenario) {
-  return scenario == "walk" || scenario.rfind("walk:", 0) == 0;
-}
-
-std::vector<drivers::DeviceConfig> simulated_devices(const std::string& scenario) {
-  drivers::DeviceConfig xsens;
-  xsens.driver = "xsens-mti";
-  drivers::DeviceConfig shimmer;
-  shimmer.driver = "shimmer3";
-  if (walk_scenario(scenario)) {
-    // A walker with an IMU on each foot, the same walk (seed): an MTi-100 with a foot-worthy profile
-    // (±16 g, ±2000 °/s) at 200 Hz, and a Shimmer3 with its gyro and the wide-range accelerometer at
-    // ±16 g at 256 Hz (the ±2 g LN accelerometer saturates at every heel strike, and says so).
-    xsens.port = "emulate:" + scenario + ",model=mti-100,sensor=mti,seed=1";
-    xsens.rate_hz = 200.0;
-    shimmer.port = "emulate:" + scenario + ",model=shimmer3-ls,seed=1";
-    shimmer.rate_hz = 256.0;
-    shimmer.wr_range_g = 16.0;
-    shimmer.sensors = {"accel_ln", "accel_wr", "gyro", "mag"};
-    return {xsens, shimmer};
-  }
-  xsens.port = "emulate:" + scenario + ",model=mti-legacy,seed=1";
-  xsens.rate_hz = 120.0;
-  shimmer.port = "emulate:" + scenario + ",model=shimmer3-ls,seed=2";
-  shimmer.rate_hz = 512.0;
-  return {xsens, shimmer};
-}
-
 DaemonBackend::DaemonBackend(DaemonConfig config, RunOptions options)
     : config_(std::move(config)), options_(std::move(options)) {
   // The built-in walker's feet: one segment per stride, distances along the direction of travel.
-  if (config_.devices.empty() && options_.simulate && walk_scenario(*options_.simulate)) {
+  if (config_.devices.empty() && options_.simulate && offline::walk_scenario(*options_.simulate)) {
     config_.pipeline.segmentation.mode = core::SegmentationMode::kGait;
     config_.pipeline.axis = core::Axis::kTravel;
   }
@@ -129,7 +102,7 @@ Expected<void> DaemonBackend::start(EventSink& sink) {
     replay_->start();
   } else {
     std::vector<drivers::DeviceConfig> devices = config_.devices;
-    if (devices.empty() && options_.simulate) devices = simulated_devices(*options_.simulate);
+    if (devices.empty() && options_.simulate) devices = offline::simulated_devices(*options_.simulate);
 
     RecorderOptions ro;
     // --record DIR overrides [capture] directory (DESIGN.md §4).

@@ -20,13 +20,6 @@
 
 namespace gaitd::daemon {
 
-// The devices `gaitd --simulate[=SCENARIO]` runs when the configuration has none: an emulated Xsens
-// MTi (legacy MTData at 120 Hz, the paper's XS) and an emulated Shimmer3 (LN + WR accelerometers and
-// magnetometer at 512 Hz), each on its own pty, through the real drivers.
-std::vector<drivers::DeviceConfig> simulated_devices(const std::string& scenario);
-// `walk` and `walk:…`: the built-in devices go on the walker's feet, in gait mode.
-bool walk_scenario(const std::string& scenario);
-
 class DaemonBackend final : public Backend, public DeviceObserver {
  public:
   DaemonBackend(DaemonConfig config, RunOptions options);

@@ -105,8 +105,6 @@ class DeviceManager {
   std::atomic<bool> stop_{false};
 };
 
-// "emulate:paper,model=mti-legacy,seed=3" → scenario and options. Errors name the bad part.
-Expected<drivers::EmulatorConfig> parse_emulated_port(const std::string& port);
 // The emulator an `emulate:` port asks for; the error names the port and what the family lacks
 // (model, scenario, rate). The configuration check builds one too, so no bad port gets to run.
 Expected<std::unique_ptr<drivers::Emulator>> make_emulator(const drivers::DriverFactory& factory,

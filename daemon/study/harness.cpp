@@ -5,8 +5,7 @@
 #include <memory>
 
 #include "core/sim/paper_fit.hpp"
-#include "drivers/registry.hpp"
-#include "drivers/transport/emulated_transport.hpp"
+#include "daemon/offline/simulate.hpp"
 
 namespace gaitd::study {
 namespace {
@@ -39,12 +38,13 @@ struct Tap {
   Collected* out = nullptr;
 };
 
-// Session sink: creates the pipelines of the streams we measure and feeds them every sample.
+// Session sink: creates the pipelines of the streams we measure and feeds them every sample
+// (simulate_session ends the run at the requested device time; a failed pipeline ends it early).
 class RunSink final : public drivers::SessionSink {
  public:
   RunSink(std::vector<std::string> sensors, const std::vector<core::PipelineConfig>& configs, bool keep_acc,
-          double until, std::atomic<bool>& stop, std::map<std::string, std::vector<Collected>>& out)
-      : sensors_(std::move(sensors)), configs_(configs), keep_acc_(keep_acc), until_(until), stop_(stop), out_(out) {}
+          std::atomic<bool>& stop, std::map<std::string, std::vector<Collected>>& out)
+      : sensors_(std::move(sensors)), configs_(configs), keep_acc_(keep_acc), stop_(stop), out_(out) {}
 
   void on_stream(std::size_t index, const core::StreamInfo& info) override {
     for (const auto& id : sensors_) {
@@ -86,7 +86,6 @@ class RunSink final : public drivers::SessionSink {
     }
   }
   void on_sample(const core::RawSample& sample) override {
-    if (sample.t >= until_) stop_.store(true);
     auto it = taps_.find(sample.stream);
     if (it == taps_.end()) return;
     for (auto& tap : it->second) tap.pipeline->process_sample(sample, *tap.sink);
@@ -97,7 +96,6 @@ class RunSink final : public drivers::SessionSink {
   std::vector<std::string> sensors_;
   const std::vector<core::PipelineConfig>& configs_;
   bool keep_acc_;
-  double until_;
   std::atomic<bool>& stop_;
   std::map<std::string, std::vector<Collected>>& out_;
   std::map<std::size_t, std::vector<Tap>> taps_;
@@ -150,38 +148,23 @@ Expected<void> run_device(const SensorSpec& family, const std::vector<std::strin
                           const std::string& scenario, std::uint64_t seed, const std::string& profile,
                           const std::vector<core::PipelineConfig>& configs, bool keep_acc, double duration_s,
                           std::map<std::string, std::vector<Collected>>& out) {
-  const drivers::DriverFactory* factory = drivers::find_driver(family.driver);
-  if (factory == nullptr) return make_error(Errc::kUnsupported, "driver '" + family.driver + "' is not built in");
-  drivers::EmulatorConfig emulator;
-  emulator.model = family.model;
-  emulator.scenario = scenario;
-  emulator.seed = seed;
-  emulator.repeat = true;
-  emulator.profile = profile;
-  emulator.rate_hz = family.rate_hz;
-  auto made = factory->make_emulator(emulator);
-  if (!made)
-    return make_error(Errc::kUnsupported, family.driver + ": no emulator for model '" + family.model +
-                                              "' with profile '" + profile + "': " + made.error().message);
-  auto device = std::move(*made);
-  drivers::DeviceConfig config;
-  config.driver = family.driver;
-  config.port = "emulate:" + scenario;
-  config.rate_hz = family.rate_hz;
-  if (family.driver == "shimmer3") config.wr_range_g = 8.0;  // Table 3: WR at ±8 g
-
-  core::ManualClock clock(0);
-  drivers::EmulatedTransport link(std::move(device), clock, "emulate:" + scenario);
+  offline::SimulateRequest request;
+  request.device.driver = family.driver;
+  request.device.port = "emulate:" + scenario;
+  request.device.rate_hz = family.rate_hz;
+  if (family.driver == "shimmer3") request.device.wr_range_g = 8.0;  // Table 3: WR at ±8 g
+  request.emulator.model = family.model;
+  request.emulator.scenario = scenario;
+  request.emulator.seed = seed;
+  request.emulator.repeat = true;
+  request.emulator.profile = profile;
+  request.emulator.rate_hz = family.rate_hz;
+  request.duration_s = duration_s;
   std::atomic<bool> stop{false};
-  RunSink sink(sensors, configs, keep_acc, duration_s, stop, out);
-  auto driver = factory->make_driver(config, sink, clock);
-  if (auto started = driver->start(link); !started)
-    return make_error(started.error().code, family.driver + " handshake: " + started.error().message);
-  auto streamed = driver->stream(link, stop);
+  RunSink sink(sensors, configs, keep_acc, stop, out);
+  auto ran = offline::simulate_session(request, sink, stop);
   if (!sink.error().message.empty()) return sink.error();
-  if (!streamed && !stop.load())
-    return make_error(streamed.error().code, family.driver + " stream: " + streamed.error().message);
-  driver->halt(link);
+  if (!ran) return ran.error();
   for (const auto& id : sensors)
     if (out.find(id) == out.end())
       return make_error(Errc::kProtocol,

@@ -1,7 +1,8 @@
 #pragma once
 // The run harness of the paper study: which emulated device measures each of the paper's sensors
 // (XS, LS, WR), the seed of each run, and one run of a device through the full stack — the family's
-// emulator and real Driver in simulated time, a StreamPipeline per measured stream and configuration.
+// emulator and real Driver in simulated time (offline::simulate_session, the harness `gaitctl
+// simulate` records with), a StreamPipeline per measured stream and configuration.
 #include <cstdint>
 #include <map>
 #include <string>

@@ -6,12 +6,13 @@
 //   /PATH                     an absolute device path, no control characters
 //   usb:VID:PID[:SERIAL]      native USB; VID and PID 4 hex digits (either case), SERIAL printable, no ':'
 //   emulate:SCENARIO[,OPTS]   an emulator; SCENARIO not empty (its own ':' options included), OPTS the
-//                             emulator's key=value list, checked by parse_emulated_port (daemon)
+//                             emulator's key=value list, read by parse_emulated_port below
 #include <cstdint>
 #include <string>
 #include <string_view>
 
 #include "core/expected.hpp"
+#include "drivers/emulator.hpp"
 
 namespace gaitd::drivers {
 
@@ -34,5 +35,11 @@ struct PortSpec {
 // kInvalidArgument unless `text` is one of the forms above. The message says what is wrong and
 // ends with the text it got, so it reads after "device[0].port: " as well as after "port ".
 Expected<PortSpec> parse_port(std::string_view text);
+
+// "emulate:paper,model=mti-legacy,seed=3" → the EmulatorConfig it asks for: the scenario, and each
+// option (model, seed, rate, serial, sensor, repeat, the faults, the clock) checked against its
+// range. kInvalidArgument naming the bad part. gaitd's device manager and `gaitctl simulate` read
+// `emulate:` ports with it.
+Expected<EmulatorConfig> parse_emulated_port(const std::string& port);
 
 }  // namespace gaitd::drivers

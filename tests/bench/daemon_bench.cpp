@@ -18,7 +18,7 @@
 // Devices: an Xsens MTi (legacy MTData, 512 Hz: the legacy family's top rate; MTData2 rates must
 // divide 400 Hz) and two Shimmer3 (512 Hz, LN + WR accelerometers), all driven by the families'
 // first-class emulators. With --simulate SCENARIO instead: the devices `gaitd --simulate=SCENARIO`
-// runs (daemon::simulated_devices(); for walk, an MTi-100 at 200 Hz and a Shimmer3 with its gyro at
+// runs (offline::simulated_devices(); for walk, an MTi-100 at 200 Hz and a Shimmer3 with its gyro at
 // 256 Hz on a walker's feet, gait mode, axis travel), with their rates, sensors and ranges, on ptys
 // this program owns as above. Prints a key=value report; exit 0, 1 on a setup failure or a mismatch.
 #include <algorithm>
@@ -54,7 +54,9 @@
 #include "daemon/gaitd/config.hpp"
 #include "daemon/gaitd/daemon_backend.hpp"
 #include "daemon/gaitd/device_manager.hpp"
+#include "daemon/offline/simulate.hpp"
 #include "drivers/registry.hpp"
+#include "drivers/transport/port.hpp"
 #include "drivers/transport/pty_transport.hpp"
 #include "tests/bench/latency_stats.hpp"
 
@@ -507,11 +509,11 @@ int main(int argc, char** argv) {
     }
   } else {
     // gaitd's own simulated devices, each on a pty of ours instead of gaitd's in-process emulator.
-    for (const drivers::DeviceConfig& config : daemon::simulated_devices(o.simulate)) {
+    for (const drivers::DeviceConfig& config : offline::simulated_devices(o.simulate)) {
       auto dev = std::make_unique<Device>();
       dev->driver = config.driver;
       dev->device_config = config;
-      auto emulator_config = daemon::parse_emulated_port(config.port);
+      auto emulator_config = drivers::parse_emulated_port(config.port);
       if (!emulator_config) return fail(emulator_config.error().message);
       dev->emulator_config = *emulator_config;
       dev->emulator_config.rate_hz = config.rate_hz;
@@ -544,7 +546,7 @@ int main(int argc, char** argv) {
   const std::string socket = dir + "/gaitd.sock";
   std::string toml = "[server]\nsocket = \"" + socket +
                      "\"\nmax_clients = " + std::to_string(o.watchers + o.sample_watchers + 16) + "\n\n";
-  if (!o.simulate.empty() && daemon::walk_scenario(o.simulate))
+  if (!o.simulate.empty() && offline::walk_scenario(o.simulate))
     // As DaemonBackend sets up the walker's feet: one segment per stride, distances along the travel.
     toml += "[pipeline]\naxis = \"travel\"\n\n[pipeline.segmentation]\nmode = \"gait\"\n\n";
   for (const auto& dev : devices) {

@@ -1,6 +1,9 @@
 // parse_port: the one syntax of a `port` value (docs/devices/ports.md "What goes in port"), every
-// accepted form and every refusal with its exact message.
+// accepted form and every refusal with its exact message; parse_emulated_port: what follows emulate:.
 #include <gtest/gtest.h>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "drivers/transport/port.hpp"
 
@@ -91,6 +94,63 @@ TEST(PortSyntax, RefusesEverythingElseSayingWhy) {
     ASSERT_FALSE(spec) << "accepted";
     EXPECT_EQ(spec.error().code, Errc::kInvalidArgument);
     EXPECT_EQ(spec.error().message, message);
+  }
+}
+
+// The emulator's options after `emulate:SCENARIO,` (docs/devices/ports.md): each key reaches its
+// EmulatorConfig field, the fault and clock seeds follow the device's.
+TEST(EmulatedPort, ReadsEveryOptionIntoTheEmulatorConfig) {
+  auto c = parse_emulated_port(
+      "emulate:walk:shank,model=mti-100,seed=7,rate=200,serial=0370ABCD,sensor=mti,repeat=false,drop=0.1,"
+      "flip=0.001,truncate=0.2,stall_at=5,stall_for=1.5,disconnect_at=30,reconnect_after=2,drift=50,wander=3,"
+      "latency=4,link_stall=100,link_stall_every=10");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->scenario, "walk:shank");
+  EXPECT_EQ(c->model, "mti-100");
+  EXPECT_EQ(c->seed, 7u);
+  EXPECT_EQ(c->rate_hz, 200.0);
+  EXPECT_EQ(c->serial, "0370ABCD");
+  EXPECT_EQ(c->sensor, "mti");
+  EXPECT_FALSE(c->repeat);
+  EXPECT_EQ(c->faults.drop_probability, 0.1);
+  EXPECT_EQ(c->faults.bit_flip_rate, 0.001);
+  EXPECT_EQ(c->faults.truncate_probability, 0.2);
+  EXPECT_EQ(c->faults.stall_at_s, 5.0);
+  EXPECT_EQ(c->faults.stall_for_s, 1.5);
+  EXPECT_EQ(c->faults.disconnect_at_s, 30.0);
+  EXPECT_EQ(c->faults.reconnect_after_s, 2.0);
+  EXPECT_EQ(c->clock.drift_ppm, 50.0);
+  EXPECT_EQ(c->clock.wander_ppm, 3.0);
+  EXPECT_EQ(c->clock.latency_ms, 4.0);
+  EXPECT_EQ(c->clock.stall_ms, 100.0);
+  EXPECT_EQ(c->clock.stall_every_s, 10.0);
+  EXPECT_EQ(c->faults.seed, 7u);
+  EXPECT_EQ(c->clock.seed, 7u);
+  auto plain = parse_emulated_port("emulate:paper");
+  ASSERT_TRUE(plain);
+  EXPECT_EQ(plain->scenario, "paper");
+  EXPECT_TRUE(plain->model.empty());
+}
+
+TEST(EmulatedPort, RefusesWhatIsNotAnEmulatorOptionSayingWhich) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"/dev/ttyUSB0", "not an emulate: port"},
+      {"emulate:", "emulate: needs a scenario"},
+      {"emulate:paper,seed", "option 'seed' is not key=value"},
+      {"emulate:paper,colour=red", "unknown emulator option 'colour'"},
+      {"emulate:paper,seed=-1", "bad value for 'seed'"},
+      {"emulate:paper,drop=1.5", "bad value for 'drop': 1.5 (a probability, 0 to 1)"},
+      {"emulate:paper,stall_at=nan", "bad value for 'stall_at'"},
+      {"emulate:paper,rate=0", "bad value for 'rate': 0 (Hz, above 0 and at most 10000)"},
+      {"emulate:paper,repeat=yes", "bad value for 'repeat'"},
+      {"emulate:paper,drift=2000", "bad value for 'drift'"},
+  };
+  for (const auto& [text, part] : cases) {
+    SCOPED_TRACE(text);
+    auto c = parse_emulated_port(text);
+    ASSERT_FALSE(c) << "accepted";
+    EXPECT_EQ(c.error().code, Errc::kInvalidArgument);
+    EXPECT_NE(c.error().message.find(part), std::string::npos) << c.error().message;
   }
 }
 
