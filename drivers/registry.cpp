@@ -4,6 +4,8 @@
 #include <array>
 #include <iterator>
 
+#include "drivers/transport/port.hpp"
+
 namespace gaitd::drivers {
 
 // Each family defines its entry in its own folder (drivers/<family>/factory.cpp); a new family adds
@@ -66,6 +68,14 @@ Expected<void> check_hints(std::string_view driver, const std::map<std::string, 
     if (auto problem = option->check(text)) return make_error(Errc::kInvalidArgument, "--" + flag + ": " + *problem);
   }
   return {};
+}
+
+Expected<std::unique_ptr<Emulator>> make_port_emulator(const DriverFactory& factory, const std::string& port) {
+  auto config = parse_emulated_port(port);
+  if (!config) return config.error();
+  auto emulator = factory.make_emulator(*config);
+  if (!emulator) return make_error(emulator.error().code, "port '" + port + "': " + emulator.error().message);
+  return emulator;
 }
 
 std::span<const DriverFactory* const> driver_factories() { return kFactories; }

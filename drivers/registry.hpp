@@ -105,6 +105,9 @@ std::vector<DecodeFlag> decode_flags();
 // The hints given for a raw stream of `driver`, checked by the family: an error (kInvalidArgument)
 // names the flag ("--imu: must be …", "--inquiry: a shimmer3 option, not one of xsens-mti").
 Expected<void> check_hints(std::string_view driver, const std::map<std::string, std::string>& hints);
+// The emulator an `emulate:` port asks of `factory`; the error names the port and what the family
+// lacks (model, scenario, rate). The configuration check builds one too, so no bad port gets to run.
+Expected<std::unique_ptr<Emulator>> make_port_emulator(const DriverFactory& factory, const std::string& port);
 // True if some family claims VID:PID as a native USB device (what USB enumeration lists).
 bool claims_native_usb(std::uint16_t vid, std::uint16_t pid);
 

@@ -489,7 +489,7 @@ std::string other_families_key(const std::vector<std::string>& families) {
   return std::string("applies to driver") + (families.size() > 1 ? "s " : " ") + names + " only";
 }
 
-drivers::DeviceConfig read_device(TableReader r, EmulatorMaker make_emulator) {
+drivers::DeviceConfig read_device(TableReader r) {
   drivers::DeviceConfig d;
   const std::string live = drivers::driver_list(drivers::Families::kLive);
   const toml::node* driver_node = r.take("driver");
@@ -542,8 +542,8 @@ drivers::DeviceConfig read_device(TableReader r, EmulatorMaker make_emulator) {
   // emulate: port, the emulator itself are checked here too: a device thread would only retry.
   if (std::optional<drivers::ConfigProblem> problem = factory->check_config(d))
     r.fail(r.take(problem->key), problem->key, problem->why);
-  if (port->kind == drivers::PortSpec::Kind::kEmulate && make_emulator != nullptr) {
-    if (auto emulator = make_emulator(*factory, d.port); !emulator) r.fail(port_node, "port", emulator.error().message);
+  if (port->kind == drivers::PortSpec::Kind::kEmulate) {
+    if (auto emulator = drivers::make_port_emulator(*factory, d.port); !emulator) r.fail(port_node, "port", emulator.error().message);
   }
   r.finish();
   return d;
@@ -774,7 +774,7 @@ LogLevel LogConfig::level_of(std::string_view component) const {
   return level;
 }
 
-DaemonConfig parse_config(std::string_view text, const std::string& source, EmulatorMaker make_emulator) {
+DaemonConfig parse_config(std::string_view text, const std::string& source) {
   toml::table root;
   try {
     root = toml::parse(text, source);
@@ -802,7 +802,7 @@ DaemonConfig parse_config(std::string_view text, const std::string& source, Emul
     for (std::size_t i = 0; i < arr->size(); ++i) {
       const toml::table& t = *arr->get(i)->as_table();
       const std::string prefix = "device[" + std::to_string(i) + "]";
-      drivers::DeviceConfig d = read_device(TableReader(t, prefix, source), make_emulator);
+      drivers::DeviceConfig d = read_device(TableReader(t, prefix, source));
       if (!d.name.empty() && !names.insert(d.name).second)
         throw ConfigError(position(source, *t.get("name")) + ": " + prefix + ".name: \"" + d.name +
                           "\" is used by another device");
@@ -819,7 +819,7 @@ DaemonConfig parse_config(std::string_view text, const std::string& source, Emul
   return config;
 }
 
-DaemonConfig load_config_file(const std::filesystem::path& path, EmulatorMaker make_emulator) {
+DaemonConfig load_config_file(const std::filesystem::path& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw ConfigFileError(path.string() + ": is a directory, not a configuration file");
@@ -835,13 +835,13 @@ DaemonConfig load_config_file(const std::filesystem::path& path, EmulatorMaker m
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw ConfigFileError(path.string() + ": read error");
-  return parse_config(text.str(), path.string(), make_emulator);
+  return parse_config(text.str(), path.string());
 }
 
-DaemonConfig load_config(const std::optional<std::filesystem::path>& explicit_path, EmulatorMaker make_emulator) {
-  if (explicit_path) return load_config_file(*explicit_path, make_emulator);
+DaemonConfig load_config(const std::optional<std::filesystem::path>& explicit_path) {
+  if (explicit_path) return load_config_file(*explicit_path);
   std::error_code ec;
-  if (std::filesystem::exists(kDefaultConfigPath, ec)) return load_config_file(kDefaultConfigPath, make_emulator);
+  if (std::filesystem::exists(kDefaultConfigPath, ec)) return load_config_file(kDefaultConfigPath);
   return DaemonConfig{};
 }
 

@@ -4,12 +4,10 @@ include(GNUInstallDirs)
 file(GLOB gaitctl_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM gaitctl_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(gaitctl_commands STATIC ${gaitctl_sources})
-# Configuration comes from gaitd_config; gaitd_daemon still brings the socket path, the simulated
-# devices and the emulate: port parser (until those leave daemon/gaitd).
-target_link_libraries(gaitctl_commands PUBLIC gaitd_config gaitd_daemon gaitd_proto gaitd_warnings CLI11::CLI11 gaitd_man)
-if(TARGET gaitd_offline)
-  target_link_libraries(gaitctl_commands PUBLIC gaitd_offline)
-endif()
+# Not gaitd_daemon: gaitctl is a client of the socket protocol (proto/cpp/gaitd_client.hpp) and shares
+# only the configuration, the offline decoding and the manuals with the service.
+target_link_libraries(gaitctl_commands PUBLIC gaitd_config gaitd_offline gaitd_study gaitd_proto gaitd_warnings CLI11::CLI11
+                                              gaitd_man)
 
 add_executable(gaitctl main.cpp)
 target_link_libraries(gaitctl PRIVATE gaitctl_commands gaitd_warnings)

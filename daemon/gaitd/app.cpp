@@ -204,7 +204,7 @@ int gaitd_main(int argc, const char* const* argv) {
 
   DaemonConfig config;
   try {
-    config = load_config(options.config, &make_emulator);
+    config = load_config(options.config);
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "gaitd: %s\n", e.what());
     return 2;

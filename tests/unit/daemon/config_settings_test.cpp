@@ -282,12 +282,5 @@ TEST(PipelineSettings, TheDocumentationRowsComeFromTheDescriptors) {
   EXPECT_THAT(top, HasSubstr("| `calib_min_window_s` | float | s | `0.5` | 0.05–60, ≤ `calib_window_s` |"));
 }
 
-TEST(EmulatorMaker, WithoutOneAnEmulatePortIsCheckedAsAPortOnly) {
-  // gaitctl reading a capture's pipeline_toml needs no emulator; gaitd passes daemon::make_emulator.
-  const std::string device = "[[device]]\ndriver = \"xsens-mti\"\nport = \"emulate:paper,foo=1\"\n";
-  EXPECT_EQ(parse_config(device, "test.toml").devices.size(), 1u);
-  EXPECT_THAT(error_of("[[device]]\ndriver = \"xsens-mti\"\nport = \"emulate:\"\n"), HasSubstr("needs a scenario"));
-}
-
 }  // namespace
 }  // namespace gaitd::daemon

@@ -19,7 +19,7 @@ namespace {
 using ::testing::HasSubstr;
 
 DaemonConfig parse(const std::string& text) {
-  return parse_config(text, "test.toml", &make_emulator);
+  return parse_config(text, "test.toml");
 }
 
 // The message of the ConfigError the text raises ("" when it parses).

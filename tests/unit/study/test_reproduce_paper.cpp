@@ -10,9 +10,10 @@
 #include <gtest/gtest.h>
 #include <iostream>
 
-#include "daemon/offline/reproduce.hpp"
+#include "daemon/study/reproduce.hpp"
+#include "daemon/study/tables.hpp"
 
-namespace gaitd::offline {
+namespace gaitd::study {
 namespace {
 
 using core::Method;
@@ -262,4 +263,4 @@ TEST_F(ReproducePaperSeeds, MainMethodsWithinFourAndAHalfPercentAtOnePointSevenS
 }
 
 }  // namespace
-}  // namespace gaitd::offline
+}  // namespace gaitd::study
