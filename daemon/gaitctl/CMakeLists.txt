@@ -6,8 +6,10 @@ list(REMOVE_ITEM gaitctl_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(gaitctl_commands STATIC ${gaitctl_sources})
 # Not gaitd_daemon: gaitctl is a client of the socket protocol (proto/cpp/gaitd_client.hpp) and shares
 # only the configuration, the offline decoding and the manuals with the service.
+# spdlog as the compiled library the drivers log through: one logger registry, so the stderr logger
+# gaitctl installs (commands.cpp) is the drivers' default too.
 target_link_libraries(gaitctl_commands PUBLIC gaitd_config gaitd_offline gaitd_study gaitd_proto gaitd_warnings CLI11::CLI11
-                                              gaitd_man)
+                                              gaitd_man spdlog::spdlog)
 
 add_executable(gaitctl main.cpp)
 target_link_libraries(gaitctl PRIVATE gaitctl_commands gaitd_warnings)
