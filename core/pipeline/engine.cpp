@@ -17,14 +17,14 @@ struct PipelineEngine::Control {
 };
 
 namespace {
-// Publishes into the output ring; a full ring drops and counts (STATS shows it; never silent).
-class RingSink final : public EventSink {
+// Hands each event to the output as the pipeline emits it; a refusal is counted (STATS shows it;
+// never silent).
+class OutputSink final : public EventSink {
  public:
-  RingSink(boost::lockfree::spsc_queue<PipelineEvent>& ring, std::atomic<std::uint64_t>& events,
-           std::atomic<std::uint64_t>& dropped)
-      : ring_(ring), events_(events), dropped_(dropped) {}
+  OutputSink(EngineOutput* output, std::atomic<std::uint64_t>& events, std::atomic<std::uint64_t>& dropped)
+      : output_(output), events_(events), dropped_(dropped) {}
   void emit(const PipelineEvent& event) override {
-    if (ring_.push(event)) {
+    if (output_ != nullptr && output_->publish(event)) {
       events_.fetch_add(1, std::memory_order_relaxed);
       published_ = true;
     } else {
@@ -34,7 +34,7 @@ class RingSink final : public EventSink {
   bool take_published() { return std::exchange(published_, false); }
 
  private:
-  boost::lockfree::spsc_queue<PipelineEvent>& ring_;
+  EngineOutput* output_;
   std::atomic<std::uint64_t>& events_;
   std::atomic<std::uint64_t>& dropped_;
   bool published_ = false;
@@ -111,17 +111,13 @@ bool StreamInput::push_command(const StreamCommand& command) {
 }
 
 PipelineEngine::PipelineEngine(PipelineConfig config, Options options)
-    : config_(std::move(config)), options_(options), output_(options.output_capacity) {
+    : config_(std::move(config)), options_(std::move(options)) {
   active_.reserve(kMaxStreams);
   for (auto& slot : slots_) slot.store(nullptr);
 }
 
 PipelineEngine::~PipelineEngine() {
   stop();
-}
-
-void PipelineEngine::set_output_callback(std::function<void()> callback) {
-  on_output_ = std::move(callback);
 }
 
 void PipelineEngine::start() {
@@ -215,7 +211,7 @@ void PipelineEngine::apply_controls() {
 }
 
 bool PipelineEngine::drain_once() {
-  RingSink sink(output_, events_, dropped_events_);
+  OutputSink sink(options_.output, events_, dropped_events_);
   bool any = false;
   StreamItem item;
   for (Slot* slot : active_) {
@@ -232,7 +228,9 @@ bool PipelineEngine::drain_once() {
     }
     if (n == 0) continue;
     any = true;
-    items_.fetch_add(n, std::memory_order_relaxed);
+    // Release: whoever sees the count (a replay waiting for its last items, counters()) also sees
+    // what the output was given for them.
+    items_.fetch_add(n, std::memory_order_release);
     pending_.fetch_sub(static_cast<std::int64_t>(n), std::memory_order_relaxed);
     const StreamCounters& c = slot->pipeline->counters();
     slot->samples.store(c.samples, std::memory_order_relaxed);
@@ -245,7 +243,7 @@ bool PipelineEngine::drain_once() {
     slot->input->closing_soon_.store(slot->pipeline->closing_soon(), std::memory_order_relaxed);
   }
   std::erase_if(active_, [](Slot* s) { return s->removed && s->input->ring_.read_available() == 0; });
-  if (sink.take_published() && on_output_) on_output_();
+  if (sink.take_published()) options_.output->flush();
   return any;
 }
 

@@ -1,10 +1,12 @@
 #pragma once
-// The pipeline engine: one thread runs every stream's StreamPipeline, fed by one bounded
+// The pipeline engine: runs every stream's StreamPipeline, fed by one bounded
 // single-producer/single-consumer ring per stream (the stream's device thread is the producer),
-// and publishes events into one bounded SPSC ring read by the server thread. The hot path takes no
-// lock and allocates nothing; the thread sleeps on an atomic (futex) when there is no work, never
-// spins. Adding/removing streams and changing SAMPLE output go through a small locked control
-// queue that the pipeline thread looks at only when a flag says it is non-empty.
+// and hands each event to an EngineOutput as it is emitted, on the thread that runs the pipelines
+// (the engine keeps no output queue of its own: the output's consumer has one, the daemon's server).
+// The hot path takes no lock and allocates nothing; the pipeline thread sleeps on an atomic (futex)
+// when there is no work, never spins. Adding/removing streams and changing SAMPLE output go through
+// a small locked control queue that the pipeline thread looks at only when a flag says it is
+// non-empty.
 #include <array>
 #include <atomic>
 #include <boost/lockfree/spsc_queue.hpp>
@@ -20,12 +22,27 @@ namespace gaitd::core {
 
 struct EngineCounters {
   std::uint64_t items = 0;           // items processed
-  std::uint64_t events = 0;          // events published
-  std::uint64_t dropped_events = 0;  // events lost because the output ring was full (never silent: counted)
+  std::uint64_t events = 0;          // events the output took
+  std::uint64_t dropped_events = 0;  // events the output refused (its hand-off full) or no output was set: counted
   std::uint64_t wakeups = 0;
 };
 
 class PipelineEngine;
+
+// Where the engine publishes (the daemon: DaemonBackend, which encodes the protocol objects into the
+// server's hand-off). Called by whichever thread runs the pipelines — a device thread in producer
+// drain or the pipeline thread — exactly one at a time, each caller's calls ordered after the
+// previous one's (the engine's hand-over of draining_), so an implementation sees one producer and
+// the events of a stream in their order. Neither call may block.
+class EngineOutput {
+ public:
+  virtual ~EngineOutput() = default;
+  // Every event, as the pipeline emits it. False when it was dropped (a hand-off full): the engine
+  // counts it in dropped_events, the output may count it too.
+  virtual bool publish(const PipelineEvent& event) = 0;
+  // Once after each batch that published something: the consumer's wake-up, coalesced.
+  virtual void flush() = 0;
+};
 
 // Producer handle of one stream. Used by exactly one thread (the stream's device thread).
 class StreamInput {
@@ -58,14 +75,15 @@ class StreamInput {
 class PipelineEngine {
  public:
   struct Options {
-    std::size_t ring_capacity = 8192;    // items per stream (16 s at 512 Hz)
-    std::size_t output_capacity = 8192;  // events
+    std::size_t ring_capacity = 8192;  // items per stream (16 s at 512 Hz)
+    // Must outlive the engine's stop(). Null: every event is dropped and counted.
+    EngineOutput* output = nullptr;
     // Set on every stream's pipeline (StreamPipeline::set_segment_observer), e.g. to build SEGMENT
     // profiles. Runs on the pipeline thread.
     std::function<void(StreamId, const SegmentResult&, std::span<const Vec3>, const EstimatorParams&)> segment_observer;
     // While the engine runs, a producer whose push finds nobody processing runs the pipelines
-    // itself (it becomes, for that batch, the rings' one consumer and the output ring's one
-    // producer) instead of waking the pipeline thread. Measured with 3 devices at 512 Hz
+    // itself (it becomes, for that batch, the rings' one consumer and the output's one caller)
+    // instead of waking the pipeline thread. Measured with 3 devices at 512 Hz
     // (docs/PERFORMANCE.md "Daemon"): the pipeline thread's ≈ 1 500 futex wake-ups a second were
     // ≈ a third of gaitd's CPU and one cross-CPU hand-off of every DISTANCE's latency. The thread
     // remains for control changes and the final drain. Off: every item goes through the thread.
@@ -77,9 +95,6 @@ class PipelineEngine {
   PipelineEngine(const PipelineEngine&) = delete;
   PipelineEngine& operator=(const PipelineEngine&) = delete;
 
-  // Called on the pipeline thread after it published events (coalesced: once per batch). The daemon
-  // uses it to wake the server (eventfd); must not block.
-  void set_output_callback(std::function<void()> callback);
   void start();
   void stop();  // drains what is queued, then joins
 
@@ -88,8 +103,6 @@ class PipelineEngine {
   void remove_stream(StreamId id);
   void set_sample_decimation(StreamId id, std::uint32_t decimation);
 
-  // Consumer side: one thread (the server).
-  bool pop(PipelineEvent& event) { return output_.pop(event); }
   EngineCounters counters() const;
   StreamCounters stream_counters(StreamId id) const;
 
@@ -111,8 +124,6 @@ class PipelineEngine {
   std::vector<std::unique_ptr<Slot>> owned_;             // guarded by control_mutex_
   std::vector<Slot*> active_;                            // pipeline thread only
   StreamId next_id_ = 0;                                 // guarded by control_mutex_
-  boost::lockfree::spsc_queue<PipelineEvent> output_;
-  std::function<void()> on_output_;
 
   std::mutex control_mutex_;
   std::vector<Control> controls_;

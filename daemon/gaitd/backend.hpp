@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/expected.hpp"
@@ -66,6 +67,10 @@ class EventSink {
   // to the server thread is full or the server stopped; the sink counts drops (STATS, log), the
   // caller may count them too (PipelineCounters::dropped_results).
   virtual bool publish(Event event) = 0;
+  // As publish(), without waking the server thread: for a producer that publishes a batch and then
+  // calls wake() once (the pipeline's output, EngineOutput::flush). Thread-safe, never blocks.
+  virtual bool enqueue(Event event) { return publish(std::move(event)); }
+  virtual void wake() {}
   // Thread-safe: whether any client watches this class now. Lets the pipeline skip building
   // SAMPLE lines nobody reads.
   virtual bool watched(proto::ServerClass cls) const = 0;

@@ -113,17 +113,16 @@ Expected<void> DaemonBackend::start(EventSink& sink) {
   engine_options.segment_observer = [this](core::StreamId id, const core::SegmentResult& r,
                                            std::span<const core::Vec3> acc,
                                            const core::EstimatorParams& p) { on_segment(id, r, acc, p); };
+  engine_options.output = this;
   engine_ = std::make_unique<core::PipelineEngine>(config_.pipeline, engine_options);
-  engine_->set_output_callback([this] { drain_events(); });
   engine_->start();
 
   if (options_.replay) {
     const double speed = options_.speed_max ? 0.0 : options_.speed.value_or(1.0);
     auto replay = ReplaySource::open(*options_.replay, speed, *engine_, *this, core::SteadyClock::instance(),
-                                     [this](std::uint64_t pushed) {
-                                       const core::EngineCounters c = engine_->counters();
-                                       return c.items >= pushed && c.events - c.dropped_events == events_handed_.load();
-                                     });
+                                     // An item's events are in the server's queue before the
+                                     // engine counts the item (EngineOutput, items_ release).
+                                     [this](std::uint64_t pushed) { return engine_->counters().items >= pushed; });
     if (!replay) return replay.error();
     replay_ = std::move(*replay);
     replay_->start();
@@ -343,63 +342,72 @@ void DaemonBackend::calibration_done(const std::string& stream, bool ofi, bool o
   if (auto it = descriptions_.find(stream); !ofi && it != descriptions_.end()) it->second.calibrated = true;
 }
 
-void DaemonBackend::drain_events() {
-  if (sink_ == nullptr) return;
-  core::PipelineEvent event;
-  while (engine_->pop(event)) {
-    std::visit(
-        [this](const auto& e) {
-          using T = std::decay_t<decltype(e)>;
-          if constexpr (std::is_same_v<T, core::SegmentResult>) {
-            const std::string name = stream_name(e.stream);
-            sink_->publish(
-                Event{proto::ServerClass::kDistance, name, proto::encode_distance(e, name, now()), nullptr, {}});
-          } else if constexpr (std::is_same_v<T, core::SegmentEventInfo>) {
-            const std::string name = stream_name(e.stream);
-            std::shared_ptr<SegmentProfileData> profile;
-            if (e.state == core::SegmentState::kClosed) {
-              auto it = pending_profiles_.find(e.stream);
-              if (it != pending_profiles_.end()) {
-                profile = std::move(it->second);
-                pending_profiles_.erase(it);
-                if (profile) profile->event = e;
-              }
+bool DaemonBackend::publish(const core::PipelineEvent& event) {
+  EventSink* sink = sink_;
+  if (sink == nullptr) return false;
+  // enqueue, not publish: flush() wakes the server once for the batch.
+  return std::visit(
+      [&](const auto& e) -> bool {
+        using T = std::decay_t<decltype(e)>;
+        if constexpr (std::is_same_v<T, core::SegmentResult>) {
+          const std::string name = stream_name(e.stream);
+          return sink->enqueue(
+              Event{proto::ServerClass::kDistance, name, proto::encode_distance(e, name, now()), nullptr, {}});
+        } else if constexpr (std::is_same_v<T, core::SegmentEventInfo>) {
+          const std::string name = stream_name(e.stream);
+          std::shared_ptr<SegmentProfileData> profile;
+          if (e.state == core::SegmentState::kClosed) {
+            // on_segment ran for this segment just before its DISTANCE and SEGMENT were emitted.
+            auto it = pending_profiles_.find(e.stream);
+            if (it != pending_profiles_.end()) {
+              profile = std::move(it->second);
+              pending_profiles_.erase(it);
+              if (profile) profile->event = e;
             }
-            const proto::WallTime time = now();
-            if (profile) profile->time = time;  // the same `time` with or without a profile
-            sink_->publish(Event{proto::ServerClass::kSegment,
-                                 name,
-                                 proto::encode_segment(e, name, nullptr, 0, time),
-                                 std::move(profile),
-                                 {}});
-          } else if constexpr (std::is_same_v<T, core::CalibrationResult>) {
-            const std::string name = stream_name(e.stream);
-            const bool ofi = e.kind == core::CalibrationKind::kOfi;
-            sink_->publish(Event{proto::ServerClass::kCalibration,
-                                 name,
-                                 proto::encode_calibration(e, name, now()),
-                                 nullptr,
-                                 {},
-                                 ofi,
-                                 e.ok});
-            // The CALIBRATION itself announces the change of `calibrated`: a DEVICE of its own, from
-            // this thread, would interleave with the device (or replay) thread's DEVICE objects in a
-            // different order on every replay.
-            calibration_done(name, ofi, e.ok);
-          } else if constexpr (std::is_same_v<T, core::BoutResult>) {
-            const std::string name = stream_name(e.stream);
-            sink_->publish(Event{proto::ServerClass::kBout, name, proto::encode_bout(e, name, now()), nullptr, {}});
-          } else if constexpr (std::is_same_v<T, core::StreamStateEvent>) {
-            if (recorder_) recorder_->stream_state(stream_name(e.stream), e.seed);
-          } else if constexpr (std::is_same_v<T, core::SampleEvent>) {
-            const std::string name = stream_name(e.stream);
-            sink_->publish(
-                Event{proto::ServerClass::kSample, name, proto::encode_sample(e.sample, name, e.host), nullptr, {}});
           }
-        },
-        event);
-    events_handed_.fetch_add(1, std::memory_order_release);
-  }
+          const proto::WallTime time = now();
+          if (profile) profile->time = time;  // the same `time` with or without a profile
+          return sink->enqueue(Event{proto::ServerClass::kSegment,
+                                     name,
+                                     proto::encode_segment(e, name, nullptr, 0, time),
+                                     std::move(profile),
+                                     {}});
+        } else if constexpr (std::is_same_v<T, core::CalibrationResult>) {
+          const std::string name = stream_name(e.stream);
+          const bool ofi = e.kind == core::CalibrationKind::kOfi;
+          const bool queued = sink->enqueue(Event{proto::ServerClass::kCalibration,
+                                                  name,
+                                                  proto::encode_calibration(e, name, now()),
+                                                  nullptr,
+                                                  {},
+                                                  ofi,
+                                                  e.ok});
+          // The CALIBRATION itself announces the change of `calibrated`: a DEVICE of its own, from
+          // this thread, would interleave with the device (or replay) thread's DEVICE objects in a
+          // different order on every replay.
+          calibration_done(name, ofi, e.ok);
+          return queued;
+        } else if constexpr (std::is_same_v<T, core::BoutResult>) {
+          const std::string name = stream_name(e.stream);
+          return sink->enqueue(Event{proto::ServerClass::kBout, name, proto::encode_bout(e, name, now()), nullptr, {}});
+        } else if constexpr (std::is_same_v<T, core::StreamStateEvent>) {
+          if (recorder_) recorder_->stream_state(stream_name(e.stream), e.seed);
+          return true;
+        } else if constexpr (std::is_same_v<T, core::SampleEvent>) {
+          const std::string name = stream_name(e.stream);
+          return sink->enqueue(
+              Event{proto::ServerClass::kSample, name, proto::encode_sample(e.sample, name, e.host), nullptr, {}});
+        } else {
+          // MarkEvent: a mark's MARK object goes out when it is requested (handle) or replayed
+          // (on_replayed_mark); the pipeline's echo of it carries nothing for the clients.
+          return true;
+        }
+      },
+      event);
+}
+
+void DaemonBackend::flush() {
+  if (EventSink* sink = sink_; sink != nullptr) sink->wake();
 }
 
 std::string DaemonBackend::handle(const proto::Request& request) {

@@ -1,7 +1,8 @@
 #pragma once
 // The backend gaitd runs (backend.hpp): the pipeline engine, and either the device manager (live
-// devices, emulated ones for --simulate) with the capture recorder, or a replay source. It turns
-// the pipeline's events into protocol objects on the pipeline thread and hands them to the server.
+// devices, emulated ones for --simulate) with the capture recorder, or a replay source. It is the
+// engine's output: it turns each pipeline event into its protocol object on the thread that runs the
+// pipelines (a device thread, or the pipeline thread) and puts it straight into the server's hand-off.
 #include <map>
 #include <memory>
 #include <mutex>
@@ -27,7 +28,7 @@ std::vector<drivers::DeviceConfig> simulated_devices(const std::string& scenario
 // `walk` and `walk:…`: the built-in devices go on the walker's feet, in gait mode.
 bool walk_scenario(const std::string& scenario);
 
-class DaemonBackend final : public Backend, public DeviceObserver {
+class DaemonBackend final : public Backend, public DeviceObserver, private core::EngineOutput {
  public:
   DaemonBackend(DaemonConfig config, RunOptions options);
   ~DaemonBackend() override;
@@ -46,7 +47,9 @@ class DaemonBackend final : public Backend, public DeviceObserver {
   void on_replayed_mark(const proto::MarkInfo& mark) override;
 
  private:
-  void drain_events();  // pipeline thread
+  // core::EngineOutput: whichever thread runs the pipelines, one at a time.
+  bool publish(const core::PipelineEvent& event) override;
+  void flush() override;
   void on_segment(core::StreamId id, const core::SegmentResult& result, std::span<const core::Vec3> acc,
                   const core::EstimatorParams& params);  // pipeline thread
   void housekeeping();                                   // SAMPLE output on/off as watchers come and go
@@ -74,12 +77,11 @@ class DaemonBackend final : public Backend, public DeviceObserver {
   std::set<std::pair<std::string, bool>> calibrating_;
   std::uint32_t mark_id_ = 0;
 
-  // Pipeline thread only.
+  // The thread that runs the pipelines only (one at a time, EngineOutput).
   std::map<core::StreamId, std::shared_ptr<SegmentProfileData>> pending_profiles_;
   core::EstimatorWorkspace profile_workspace_;
   std::vector<core::Vec3> profile_buffer_;
 
-  std::atomic<std::uint64_t> events_handed_{0};  // pipeline events popped and published (replay end)
   std::atomic<bool> sample_output_{false};
   std::atomic<bool> stop_{false};
   std::mutex housekeeping_mutex_;

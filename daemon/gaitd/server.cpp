@@ -160,8 +160,9 @@ Server::~Server() {
   sessions_.clear();
   for (auto& [id, session] : sessions) session->close(CloseReason::kServerStop, "server destroyed");
   close_listeners();
-  Event* e = nullptr;
-  while (events_.pop(e)) delete e;
+  Event e;
+  while (events_.pop(e)) {
+  }
 }
 
 Expected<void> Server::open() {
@@ -472,6 +473,12 @@ bool Server::watched(proto::ServerClass cls) const {
 }
 
 bool Server::publish(Event event) {
+  if (!enqueue(std::move(event))) return false;
+  wake();
+  return true;
+}
+
+bool Server::enqueue(Event event) {
   const bool distance = event.cls == proto::ServerClass::kDistance;
   auto drop = [&] {
     totals_.events_dropped.fetch_add(1, std::memory_order_relaxed);
@@ -479,27 +486,29 @@ bool Server::publish(Event event) {
     return false;
   };
   if (!accepting_events_.load(std::memory_order_acquire)) return drop();
-  auto* e = new Event(std::move(event));
-  if (!events_.push(e)) {
-    delete e;
+  if (!events_.push(std::move(event))) {
     if (distance) log()->error("event hand-off full: a DISTANCE object was dropped (server thread stalled?)");
     return drop();
   }
   totals_.events.fetch_add(1, std::memory_order_relaxed);
-  if (!drain_posted_.exchange(true, std::memory_order_acq_rel)) asio::post(io_, [this] { drain_events(); });
   return true;
+}
+
+void Server::wake() {
+  // One post for however many events arrive before the server thread looks (drain_events clears
+  // the flag before it pops, so an event it does not see brings a post of its own).
+  if (!drain_posted_.exchange(true, std::memory_order_acq_rel)) asio::post(io_, [this] { drain_events(); });
 }
 
 void Server::drain_events() {
   drain_posted_.store(false, std::memory_order_release);
-  Event* e = nullptr;
+  Event event;
   std::size_t handled = 0;
-  while (events_.pop(e)) {
-    const std::unique_ptr<Event> owned(e);
-    dispatch(*owned);
+  while (events_.pop(event)) {
+    dispatch(event);
     // Give clients' reads and writes a turn during a burst.
     if (++handled == 256) {
-      if (!drain_posted_.exchange(true, std::memory_order_acq_rel)) asio::post(io_, [this] { drain_events(); });
+      wake();
       return;
     }
   }

@@ -1,10 +1,10 @@
 #pragma once
 // The client-facing server (DESIGN.md §5, proto/PROTOCOL.md): one Asio thread, a Unix stream socket
 // (plus optional loopback TCP, plus whatever systemd passed in with socket activation), NDJSON
-// sessions, watch fan-out. It is also the EventSink through which the backend publishes: a bounded
-// lock-free queue hands events to the server thread.
+// sessions, watch fan-out. It is also the EventSink through which the backend publishes: one bounded
+// lock-free queue (event_queue.hpp), holding the events by value, hands them to the server thread —
+// the only queue between a pipeline and the clients (the pipelines publish into it directly).
 #include <atomic>
-#include <boost/lockfree/queue.hpp>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -18,6 +18,7 @@
 #include "daemon/gaitd/backend.hpp"
 #include "daemon/gaitd/client_session.hpp"
 #include "daemon/gaitd/config.hpp"
+#include "daemon/gaitd/event_queue.hpp"
 
 namespace gaitd::daemon {
 
@@ -81,6 +82,8 @@ class Server final : public EventSink {
 
   // EventSink (any thread).
   bool publish(Event event) override;
+  bool enqueue(Event event) override;
+  void wake() override;
   bool watched(proto::ServerClass cls) const override;
   bool profiles_watched() const override { return profiles_watched_.load(std::memory_order_relaxed); }
 
@@ -157,7 +160,7 @@ class Server final : public EventSink {
   std::atomic<bool> worker_open_{true};
 
   // Backend → server hand-off.
-  boost::lockfree::queue<Event*, boost::lockfree::fixed_sized<true>> events_{kEventQueueCapacity};
+  BoundedQueue<Event> events_{kEventQueueCapacity};
   std::atomic<bool> drain_posted_{false};
   std::atomic<bool> accepting_events_{true};
   std::atomic<std::uint32_t> watched_classes_{0};

@@ -2,6 +2,7 @@
 gaitd_test(test_daemon_config SOURCES config_test.cpp socket_path_test.cpp cli_test.cpp port_resolver_test.cpp
            device_manager_backoff_test.cpp LIBS gaitd_daemon LABELS unit)
 gaitd_test(test_daemon_server SOURCES server_test.cpp LIBS gaitd_daemon LABELS unit concurrency)
+gaitd_test(test_daemon_event_queue SOURCES event_queue_test.cpp LIBS gaitd_daemon LABELS unit concurrency)
 gaitd_test(test_daemon_device_link SOURCES device_link_test.cpp LIBS gaitd_daemon LABELS unit)
 # The real gaitd binary: socket activation, sd_notify, signals, exit codes.
 gaitd_test(test_gaitd_process SOURCES gaitd_process_test.cpp LIBS gaitd_daemon LABELS system)

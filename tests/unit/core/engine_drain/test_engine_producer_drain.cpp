@@ -8,6 +8,7 @@
 
 #include "core/pipeline/engine.hpp"
 #include "tests/unit/core/pipeline/pipeline_fixture.hpp"
+#include "tests/unit/core/pipeline/ring_output.hpp"
 
 namespace gaitd::core {
 namespace {
@@ -21,12 +22,13 @@ struct DrainRun {
 };
 
 // Three producer threads push three simulated streams as fast as the rings take them while a
-// consumer thread pops the output, as the daemon's server does.
+// consumer thread pops the output, as the daemon's server thread does its hand-off.
 DrainRun run_three_streams(bool producer_drain) {
   auto profile = *sim::sensor_profile("ls");
   PipelineEngine::Options options;
   options.ring_capacity = 1 << 12;
-  options.output_capacity = 1 << 14;
+  test::RingOutput output(1 << 14);
+  options.output = &output;
   options.producer_drain = producer_drain;
   PipelineEngine engine(PipelineConfig{}, options);
   engine.start();
@@ -44,7 +46,7 @@ DrainRun run_three_streams(bool producer_drain) {
   std::thread consumer([&] {
     PipelineEvent e;
     auto take = [&] {
-      while (engine.pop(e))
+      while (output.pop(e))
         if (const auto* r = std::get_if<SegmentResult>(&e))
           run.distances[r->stream].emplace_back(r->segment,
                                                 r->estimates[static_cast<std::size_t>(Method::kMsi)].distance);
@@ -70,6 +72,7 @@ DrainRun run_three_streams(bool producer_drain) {
     EXPECT_EQ(run.samples.back(), data[i].size()) << "stream " << i << ": every pushed sample processed";
   }
   run.counters = engine.counters();
+  EXPECT_EQ(output.overlaps(), 0u) << "the output is called from one thread at a time";
   return run;
 }
 

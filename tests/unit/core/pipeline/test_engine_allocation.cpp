@@ -1,5 +1,5 @@
-// The engine's whole per-sample path — producer push into the stream's SPSC ring, the pipeline
-// thread's drain and stage chain, the output ring, the consumer's pop — allocates nothing in steady
+// The engine's whole per-sample path — producer push into the stream's SPSC ring, the drain and
+// stage chain, the EngineOutput call (here a ring), the consumer's pop — allocates nothing in steady
 // state (issue: "no heap allocation per sample"). A counting operator new sees every thread.
 #include <atomic>
 #include <chrono>
@@ -11,21 +11,22 @@
 #include "core/pipeline/engine.hpp"
 #include "tests/support/counting_new.hpp"
 #include "tests/unit/core/pipeline/pipeline_fixture.hpp"
+#include "tests/unit/core/pipeline/ring_output.hpp"
 
 using namespace gaitd;
 using namespace gaitd::core;
-
 
 namespace {
 
 // Pushes `samples`, draining the output as it goes into `out` (reserved beforehand), until the
 // engine has consumed every sample.
-std::size_t run_period(PipelineEngine& engine, StreamInput& input, const std::vector<RawSample>& samples,
-                       std::size_t begin, std::size_t end, std::vector<SegmentResult>& out) {
+std::size_t run_period(PipelineEngine& engine, test::RingOutput& output, StreamInput& input,
+                       const std::vector<RawSample>& samples, std::size_t begin, std::size_t end,
+                       std::vector<SegmentResult>& out) {
   PipelineEvent event;
   std::size_t events = 0;
   const auto drain = [&] {
-    while (engine.pop(event)) {
+    while (output.pop(event)) {
       ++events;
       if (const auto* r = std::get_if<SegmentResult>(&event)) out.push_back(*r);
     }
@@ -66,16 +67,17 @@ TEST(PipelineEngine, NoHeapAllocationPerSampleFromRingToConsumer) {
       samples.push_back(s);
     }
   const std::size_t half = 2 * n;  // periods 1 and 2 warm up (the first starts with calibration)
-  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{1 << 12, 1 << 14, {}});
+  test::RingOutput output(1 << 14);
+  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{1 << 12, &output, {}});
   auto input = engine.add_stream(test::ln_stream_info(profile, "d/accel_ln"));
   ASSERT_TRUE(input);
   engine.start();
   std::vector<SegmentResult> results;
   results.reserve(1024);
-  run_period(engine, **input, samples, 0, half, results);
+  run_period(engine, output, **input, samples, 0, half, results);
   const std::size_t segments_before = results.size();
   const auto before = test::allocation_count();
-  const std::size_t events = run_period(engine, **input, samples, half, samples.size(), results);
+  const std::size_t events = run_period(engine, output, **input, samples, half, samples.size(), results);
   const auto after = test::allocation_count();
   engine.stop();
   ASSERT_EQ(engine.stream_counters((*input)->id()).samples, samples.size()) << "the engine did not finish";

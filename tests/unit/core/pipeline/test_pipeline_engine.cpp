@@ -1,18 +1,17 @@
 #include <gtest/gtest.h>
-
 #include <thread>
 
 #include "core/pipeline/engine.hpp"
 #include "tests/unit/core/pipeline/pipeline_fixture.hpp"
+#include "tests/unit/core/pipeline/ring_output.hpp"
 
 using namespace gaitd;
 using namespace gaitd::core;
 
 TEST(PipelineEngine, ThreeProducerThreadsEveryEventArrivesInStreamOrder) {
   auto profile = *sim::sensor_profile("ls");
-  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{1 << 14, 1 << 14, {}});
-  std::atomic<int> wakes{0};
-  engine.set_output_callback([&] { wakes.fetch_add(1); });
+  test::RingOutput output(1 << 14);
+  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{1 << 14, &output, {}});
   engine.start();
   std::vector<StreamInput*> inputs;
   std::vector<std::vector<RawSample>> data;
@@ -27,10 +26,10 @@ TEST(PipelineEngine, ThreeProducerThreadsEveryEventArrivesInStreamOrder) {
   std::thread consumer([&] {
     PipelineEvent e;
     while (!done.load()) {
-      while (engine.pop(e)) events.push_back(e);
+      while (output.pop(e)) events.push_back(e);
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
-    while (engine.pop(e)) events.push_back(e);
+    while (output.pop(e)) events.push_back(e);
   });
   std::vector<std::thread> producers;
   for (int i = 0; i < 3; ++i)
@@ -59,12 +58,35 @@ TEST(PipelineEngine, ThreeProducerThreadsEveryEventArrivesInStreamOrder) {
     EXPECT_EQ(engine.stream_counters(static_cast<StreamId>(i)).samples, data[i].size());
   }
   EXPECT_EQ(engine.counters().dropped_events, 0u);
-  EXPECT_GT(wakes.load(), 0);
+  EXPECT_EQ(engine.counters().events, events.size()) << "every event the output took is counted";
+  EXPECT_GT(output.flushes(), 0u);
+  EXPECT_LE(output.flushes(), engine.counters().events) << "at most one flush per batch that published";
+  EXPECT_EQ(output.overlaps(), 0u) << "the output is called from one thread at a time";
+}
+
+TEST(PipelineEngine, OutputThatRefusesIsCountedNeverWaitedFor) {
+  // An output whose hand-off is full (nobody pops) refuses: the engine goes on and counts every
+  // refused event in dropped_events (STATS dropped_results).
+  auto profile = *sim::sensor_profile("ls");
+  test::RingOutput output(2);
+  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{1 << 14, &output, {}});
+  engine.start();
+  StreamInput* input = *engine.add_stream(test::ln_stream_info(profile, "d/accel_ln"));
+  const auto data = test::simulate_ln("paper:exp4", "ls", 7.0, 100);
+  for (const auto& s : data)
+    while (!input->push_sample(s)) std::this_thread::yield();
+  engine.stop();
+  const EngineCounters c = engine.counters();
+  EXPECT_EQ(engine.stream_counters(input->id()).samples, data.size());
+  EXPECT_GE(c.events, 1u);
+  EXPECT_LE(c.events, 2u) << "nobody popped a ring of two";
+  EXPECT_GT(c.dropped_events, 0u);
+  EXPECT_EQ(c.dropped_events, output.refused());
 }
 
 TEST(PipelineEngine, FullRingDropsAndCountsInsteadOfBlocking) {
   auto profile = *sim::sensor_profile("ls");
-  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{64, 64, {}});
+  PipelineEngine engine(PipelineConfig{}, PipelineEngine::Options{64, nullptr, {}});
   auto input = *engine.add_stream(test::ln_stream_info(profile, "d/accel_ln"));  // engine not started
   RawSample s;
   s.flags = kAccInCounts;
