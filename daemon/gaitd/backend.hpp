@@ -5,8 +5,11 @@
 //
 // Threads: start(), stop(), handle() and the snapshot calls run on the server thread, except
 // handle() for record start and stop, which runs on the server's worker thread (it may wait on the
-// disk; Server::handle_deferred), one at a time. The backend publishes from its own threads
-// through EventSink, which is thread-safe and never blocks.
+// disk; Server::handle_deferred), one at a time. The backend publishes from its own threads through
+// EventSink, which is thread-safe and never blocks: the pipelines' events from whichever thread runs
+// them (a device thread or the pipeline thread, core::EngineOutput), each put straight into the
+// server's one hand-off with enqueue() and one wake() per batch; DEVICE from device threads, RECORD
+// from the recorder, MARK from handle() or the replay thread, with publish().
 #include <cstddef>
 #include <memory>
 #include <optional>
@@ -79,6 +82,33 @@ class EventSink {
   virtual bool profiles_watched() const { return watched(proto::ServerClass::kSegment); }
 };
 
+// What a backend command produced, typed, so that the server acts on it without reading the reply
+// back: the reply line, or an error that the server encodes as the request's ERROR (with the
+// request's id and cmd, proto::encode_error), and what the server does besides sending the line.
+struct BackendReply {
+  struct Failure {
+    proto::ErrorCode code = proto::ErrorCode::kFailed;
+    std::string message;
+  };
+  std::string line;              // the reply object as encoded (proto/messages/encode.hpp); empty on error
+  std::optional<Failure> error;  // set: the command failed, `line` is not sent
+  // CALIBRATE accepted: the streams the calibration started on. The requester is sent their
+  // CALIBRATION results too, watching or not, until each has its successful one (PROTOCOL.md
+  // calibrate).
+  std::vector<std::string> calibrating;
+
+  static BackendReply ok(std::string line) {
+    BackendReply r;
+    r.line = std::move(line);
+    return r;
+  }
+  static BackendReply failed(proto::ErrorCode code, std::string message) {
+    BackendReply r;
+    r.error = Failure{code, std::move(message)};
+    return r;
+  }
+};
+
 // Counts the server's STATUS= line and logs use.
 struct BackendSummary {
   std::size_t devices = 0;
@@ -95,10 +125,10 @@ class Backend {
   virtual Expected<void> start(EventSink& sink) = 0;
   // Stops and joins everything; no publish() after it returns. Idempotent.
   virtual void stop() = 0;
-  // devices, mark, calibrate and record requests (watch, stats and ping are the server's): the
-  // one reply line for the client, an ERROR line (proto::encode_error) on failure. Must not block
-  // for long (record start and stop excepted: they run on the worker thread).
-  virtual std::string handle(const proto::Request& request) = 0;
+  // devices, mark, calibrate and record requests (watch, stats and ping are the server's): the one
+  // reply for the client, or the failure the server turns into its ERROR line. Must not block for
+  // long (record start and stop excepted: they run on the worker thread).
+  virtual BackendReply handle(const proto::Request& request) = 0;
   // Names of the streams that exist now (WATCH "matched", mark/calibrate selection).
   virtual std::vector<std::string> stream_names() const = 0;
   // Adds the device and pipeline counters to a STATS reply.

@@ -60,10 +60,6 @@ proto::DeviceStatus proto_status(DeviceState s) {
   return proto::DeviceStatus::kLost;
 }
 
-std::string error_reply(proto::ErrorCode code, const std::string& message, const proto::Request& request) {
-  return proto::encode_error(code, message, request.id, proto::command_name(request.body));
-}
-
 }  // namespace
 
 bool walk_scenario(const std::string& scenario) {
@@ -410,68 +406,69 @@ void DaemonBackend::flush() {
   if (EventSink* sink = sink_; sink != nullptr) sink->wake();
 }
 
-std::string DaemonBackend::handle(const proto::Request& request) {
+BackendReply DaemonBackend::handle(const proto::Request& request) {
   return std::visit(
-      [&](const auto& body) -> std::string {
+      [&](const auto& body) -> BackendReply {
         using T = std::decay_t<decltype(body)>;
         if constexpr (std::is_same_v<T, proto::DevicesRequest>) {
           std::vector<proto::DeviceState> states;
           for (const auto& s : device_status()) states.push_back(device_state(s));
-          return proto::encode_devices(states, request.id, now());
+          return BackendReply::ok(proto::encode_devices(states, request.id, now()));
         } else if constexpr (std::is_same_v<T, proto::MarkRequest>) {
           if (!devices_)
-            return error_reply(proto::ErrorCode::kFailed, "a replay takes its marks from the capture", request);
+            return BackendReply::failed(proto::ErrorCode::kFailed, "a replay takes its marks from the capture");
           std::uint32_t id = 0;
           {
             std::lock_guard lock(mutex_);
             id = ++mark_id_;
           }
           auto reached = devices_->mark([&](std::string_view s) { return body.streams.matches(s); }, id, body.label);
-          if (reached.empty()) return error_reply(proto::ErrorCode::kNoStream, "no streaming stream matches", request);
+          if (reached.empty()) return BackendReply::failed(proto::ErrorCode::kNoStream, "no streaming stream matches");
           // The host time of the request: the device threads put the mark into their byte streams
           // (and the capture) a read later.
           proto::MarkInfo info{body.label, reached, core::SteadyClock::instance().now_ns()};
           sink_->publish(
               Event{proto::ServerClass::kMark, "", proto::encode_mark(info, {}, now()), nullptr, info.streams});
-          return proto::encode_mark(info, request.id, now());
+          return BackendReply::ok(proto::encode_mark(info, request.id, now()));
         } else if constexpr (std::is_same_v<T, proto::CalibrateRequest>) {
           if (!devices_)
-            return error_reply(proto::ErrorCode::kFailed, "a replay takes its calibrations from the capture", request);
+            return BackendReply::failed(proto::ErrorCode::kFailed, "a replay takes its calibrations from the capture");
           const auto selected = [&](std::string_view s) { return body.streams.matches(s); };
           // A second request would silently restart the first one's window: refuse it instead.
           // (Requests other than record run one at a time on the server thread.)
           if (auto running = calibration_running(selected, body.ofi))
-            return error_reply(
-                proto::ErrorCode::kBusy,
-                std::string(body.ofi ? "an OFI" : "an orientation") + " calibration is already running on " + *running,
-                request);
+            return BackendReply::failed(proto::ErrorCode::kBusy, std::string(body.ofi ? "an OFI" : "an orientation") +
+                                                                     " calibration is already running on " + *running);
           auto reached = devices_->calibrate(selected, body.ofi);
-          if (reached.empty()) return error_reply(proto::ErrorCode::kNoStream, "no streaming stream matches", request);
+          if (reached.empty()) return BackendReply::failed(proto::ErrorCode::kNoStream, "no streaming stream matches");
           calibration_started(reached, body.ofi);
-          return proto::encode_calibrate(proto::CalibrateInfo{body.ofi, reached}, request.id);
+          BackendReply reply =
+              BackendReply::ok(proto::encode_calibrate(proto::CalibrateInfo{body.ofi, reached}, request.id));
+          reply.calibrating = std::move(reached);
+          return reply;
         } else if constexpr (std::is_same_v<T, proto::RecordRequest>) {
-          if (!recorder_) return error_reply(proto::ErrorCode::kFailed, "a replay does not record", request);
+          if (!recorder_) return BackendReply::failed(proto::ErrorCode::kFailed, "a replay does not record");
           switch (body.action) {
             case proto::RecordAction::kStart: {
               auto started = recorder_->start(body.name);
               if (!started)
-                return error_reply(
+                return BackendReply::failed(
                     started.error().code == Errc::kBusy ? proto::ErrorCode::kBusy : proto::ErrorCode::kFailed,
-                    started.error().message, request);
+                    started.error().message);
               // Every streaming stream's state at a point of its device's byte stream goes into the
               // capture (stream_state), so that a replay resumes there rather than from the motion
               // the recording may start in (issue 13; proto/CAPTURE.md "Stream state").
               if (devices_) devices_->snapshot();
-              return proto::encode_record(*started, request.id, now());
+              return BackendReply::ok(proto::encode_record(*started, request.id, now()));
             }
             case proto::RecordAction::kStop:
-              return proto::encode_record(recorder_->stop(), request.id, now());
+              return BackendReply::ok(proto::encode_record(recorder_->stop(), request.id, now()));
             case proto::RecordAction::kStatus:
-              return proto::encode_record(recorder_->state(), request.id, now());
+              return BackendReply::ok(proto::encode_record(recorder_->state(), request.id, now()));
           }
-          return error_reply(proto::ErrorCode::kBadArg, "unknown record action", request);
+          return BackendReply::failed(proto::ErrorCode::kBadArg, "unknown record action");
         } else {
-          return error_reply(proto::ErrorCode::kFailed, "not a backend command", request);
+          return BackendReply::failed(proto::ErrorCode::kFailed, "not a backend command");
         }
       },
       request.body);

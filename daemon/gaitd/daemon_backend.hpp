@@ -35,7 +35,7 @@ class DaemonBackend final : public Backend, public DeviceObserver, private core:
 
   Expected<void> start(EventSink& sink) override;
   void stop() override;
-  std::string handle(const proto::Request& request) override;
+  BackendReply handle(const proto::Request& request) override;
   std::vector<std::string> stream_names() const override;
   void fill_stats(proto::StatsState& stats) const override;
   BackendSummary summary() const override;

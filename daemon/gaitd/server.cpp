@@ -8,7 +8,6 @@
 #include <grp.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
-#include <nlohmann/json.hpp>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -131,6 +130,13 @@ void set_keepalive(int fd) {
   ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPIDLE, &idle, sizeof idle);
   ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPINTVL, &interval, sizeof interval);
   ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPCNT, &count, sizeof count);
+}
+
+// The line a backend's reply sends: its object, or the ERROR for the request (its id and cmd).
+std::string reply_line(const proto::Request& request, BackendReply reply) {
+  if (reply.error)
+    return proto::encode_error(reply.error->code, reply.error->message, request.id, proto::command_name(request.body));
+  return std::move(reply.line);
 }
 
 template <class... F>
@@ -591,21 +597,14 @@ std::string Server::handle(ClientSession& session, const proto::Request& request
                         },
                         [&](const proto::CalibrateRequest& calibrate) -> std::string {
                           if (backend_ == nullptr) return no_backend_reply(request, calibrate, now);
-                          std::string reply = backend_->handle(request);
+                          BackendReply reply = backend_->handle(request);
                           // The requester gets the results too, watching or not (PROTOCOL.md
-                          // calibrate): on the streams the CALIBRATE reply names.
-                          const auto j = nlohmann::json::parse(reply, nullptr, false);
-                          if (j.is_object() && j.value("class", "") == "CALIBRATE" && j.contains("streams") &&
-                              j["streams"].is_array()) {
-                            std::vector<std::string> streams;
-                            for (const auto& s : j["streams"])
-                              if (s.is_string()) streams.push_back(s.get<std::string>());
-                            session.expect_calibrations(calibrate.ofi, streams);
-                          }
-                          return reply;
+                          // calibrate): on the streams the calibration started on.
+                          if (!reply.error) session.expect_calibrations(calibrate.ofi, reply.calibrating);
+                          return reply_line(request, std::move(reply));
                         },
                         [&](const auto& other) -> std::string {
-                          if (backend_ != nullptr) return backend_->handle(request);
+                          if (backend_ != nullptr) return reply_line(request, backend_->handle(request));
                           return no_backend_reply(request, other, now);
                         },
                     },
@@ -626,7 +625,7 @@ void Server::handle_deferred(std::shared_ptr<ClientSession> session, proto::Requ
 void Server::defer(proto::Request request, std::function<void(std::string)> reply) {
   asio::post(worker_, [this, reply = std::move(reply), request = std::move(request)]() mutable {
     std::string line = worker_open_.load(std::memory_order_acquire)
-                           ? backend_->handle(request)
+                           ? reply_line(request, backend_->handle(request))
                            : proto::encode_error(proto::ErrorCode::kFailed, "gaitd is stopping", request.id,
                                                  proto::command_name(request.body));
     asio::post(io_, [reply = std::move(reply), line = std::move(line)]() mutable { reply(std::move(line)); });
@@ -642,7 +641,7 @@ void Server::run_request(proto::Request request, std::function<void(std::string)
   if (std::holds_alternative<proto::PingRequest>(request.body)) {
     reply(proto::encode_pong(request.id, now));
   } else if (backend_ != nullptr) {
-    reply(backend_->handle(request));
+    reply(reply_line(request, backend_->handle(request)));
   } else {
     reply(no_backend_reply(request, request.body, now));
   }

@@ -310,6 +310,60 @@ TEST_F(ServerTest, MarkGoesToClientsWatchingAnyOfItsStreams) {
   backend.stop();
 }
 
+// A CALIBRATION object as the backend publishes it.
+Event calibration_result(const std::string& stream, bool ofi, bool ok) {
+  core::CalibrationResult r;
+  r.kind = ofi ? core::CalibrationKind::kOfi : core::CalibrationKind::kOrientation;
+  r.ok = ok;
+  r.t = ok ? 2.0 : 1.0;
+  return Event{proto::ServerClass::kCalibration,
+               stream,
+               proto::encode_calibration(r, stream, std::nullopt),
+               nullptr,
+               {},
+               ofi,
+               ok};
+}
+
+TEST_F(ServerTest, BackendFailureBecomesTheRequestsErrorWithItsIdAndCmd) {
+  // Backend::handle reports a failure as code + message; the server writes the ERROR.
+  ScriptedBackend backend(kStreams);
+  start(&backend);
+  ASSERT_TRUE(backend.start(server_->server()));
+  LineClient c = connect();
+  auto error = c.request(R"({"cmd":"mark","id":9,"label":"x","streams":"nothing-*"})", "ERROR");
+  ASSERT_TRUE(error);
+  EXPECT_EQ((*error)["code"], "no_stream") << error->dump();
+  EXPECT_EQ((*error)["message"], "no stream");
+  EXPECT_EQ((*error)["id"], 9);
+  EXPECT_EQ((*error)["cmd"], "mark");
+  backend.stop();
+}
+
+TEST_F(ServerTest, TheRequesterIsSentResultsOnTheStreamsTheTypedReplyNames) {
+  // The server takes the calibration's streams from BackendReply::calibrating, not from the reply's
+  // JSON: here the line names all three streams and the typed field only the second.
+  ScriptedBackend backend(kStreams);
+  backend.calibrating = std::vector<std::string>{kStreams[1]};
+  start(&backend);
+  ASSERT_TRUE(backend.start(server_->server()));
+  LineClient asker = connect();
+  auto reply = asker.request(R"({"cmd":"calibrate","id":1})", "CALIBRATE");
+  ASSERT_TRUE(reply);
+  EXPECT_EQ((*reply)["streams"].size(), 3u) << "the line is the backend's, unchanged";
+  ASSERT_TRUE(backend.sink()->publish(calibration_result(kStreams[0], false, true)));
+  ASSERT_TRUE(backend.sink()->publish(calibration_result(kStreams[1], false, true)));
+  auto first = asker.read_json();
+  ASSERT_TRUE(first);
+  EXPECT_EQ((*first)["class"], "CALIBRATION");
+  EXPECT_EQ((*first)["stream"], kStreams[1]);
+  ASSERT_TRUE(asker.send("{\"cmd\":\"ping\"}\n"));
+  auto pong = asker.read_json();
+  ASSERT_TRUE(pong);
+  EXPECT_EQ((*pong)["class"], "PONG") << "no result of the first stream came: " << pong->dump();
+  backend.stop();
+}
+
 TEST_F(ServerTest, CalibrationResultsReachTheRequesterWithoutAWatch) {
   ScriptedBackend backend(kStreams);
   start(&backend);
@@ -317,19 +371,7 @@ TEST_F(ServerTest, CalibrationResultsReachTheRequesterWithoutAWatch) {
   LineClient asker = connect();
   LineClient other = connect();
   ASSERT_TRUE(asker.request(R"({"cmd":"calibrate","id":1})", "CALIBRATE"));
-  const auto result = [&](const std::string& stream, bool ofi, bool ok) {
-    core::CalibrationResult r;
-    r.kind = ofi ? core::CalibrationKind::kOfi : core::CalibrationKind::kOrientation;
-    r.ok = ok;
-    r.t = ok ? 2.0 : 1.0;
-    return Event{proto::ServerClass::kCalibration,
-                 stream,
-                 proto::encode_calibration(r, stream, std::nullopt),
-                 nullptr,
-                 {},
-                 ofi,
-                 ok};
-  };
+  const auto result = calibration_result;
   const std::string stream = kStreams.front();
   // An OFI result was not asked for; a failed orientation attempt and then the successful one are.
   ASSERT_TRUE(backend.sink()->publish(result(stream, true, true)));

@@ -205,8 +205,11 @@ class ScriptedBackend final : public Backend {
 
   // Runs inside a record start/stop, before its reply: a test can hold the request there.
   std::function<void()> while_recording;
+  // Set: a CALIBRATE reply's `calibrating` (the streams the requester is sent results on); its line
+  // still names every stream.
+  std::optional<std::vector<std::string>> calibrating;
 
-  std::string handle(const proto::Request& request) override {
+  BackendReply handle(const proto::Request& request) override {
     if (std::holds_alternative<proto::RecordRequest>(request.body) && while_recording) {
       {
         const std::lock_guard lock(mutex_);
@@ -216,7 +219,7 @@ class ScriptedBackend final : public Backend {
       proto::RecordState r;
       r.status = proto::RecordStatus::kRecording;
       r.name = "trial";
-      return proto::encode_record(r, request.id, std::nullopt);
+      return BackendReply::ok(proto::encode_record(r, request.id, std::nullopt));
     }
     const std::lock_guard lock(mutex_);
     handled_.push_back(std::string(proto::command_name(request.body)));
@@ -226,30 +229,33 @@ class ScriptedBackend final : public Backend {
       d.driver = "xsens-mti";
       d.port = "emulate:paper";
       d.status = proto::DeviceStatus::kStreaming;
-      return proto::encode_devices(std::span<const proto::DeviceState>(&d, 1), request.id, std::nullopt);
+      return BackendReply::ok(
+          proto::encode_devices(std::span<const proto::DeviceState>(&d, 1), request.id, std::nullopt));
     }
     if (const auto* mark = std::get_if<proto::MarkRequest>(&request.body)) {
       proto::MarkInfo info;
       info.label = mark->label;
       for (const auto& s : streams_)
         if (mark->streams.matches(s)) info.streams.push_back(s);
-      if (info.streams.empty())
-        return proto::encode_error(proto::ErrorCode::kNoStream, "no stream", request.id, "mark");
-      return proto::encode_mark(info, request.id, std::nullopt);
+      if (info.streams.empty()) return BackendReply::failed(proto::ErrorCode::kNoStream, "no stream");
+      return BackendReply::ok(proto::encode_mark(info, request.id, std::nullopt));
     }
     if (const auto* cal = std::get_if<proto::CalibrateRequest>(&request.body)) {
       proto::CalibrateInfo info;
       info.ofi = cal->ofi;
       info.streams = streams_;
-      return proto::encode_calibrate(info, request.id);
+      BackendReply reply = BackendReply::ok(proto::encode_calibrate(info, request.id));
+      // What the server acts on is the typed field, not the line (a test can make them differ).
+      reply.calibrating = calibrating ? *calibrating : streams_;
+      return reply;
     }
     if (std::holds_alternative<proto::RecordRequest>(request.body)) {
       proto::RecordState r;
       r.status = proto::RecordStatus::kRecording;
       r.name = "trial";
-      return proto::encode_record(r, request.id, std::nullopt);
+      return BackendReply::ok(proto::encode_record(r, request.id, std::nullopt));
     }
-    return proto::encode_error(proto::ErrorCode::kFailed, "unexpected", request.id);
+    return BackendReply::failed(proto::ErrorCode::kFailed, "unexpected");
   }
 
   std::vector<std::string> stream_names() const override { return streams_; }
