@@ -57,38 +57,42 @@ TEST(BoundedQueue, PopReleasesWhatTheElementOwned) {
   EXPECT_EQ(profile.use_count(), 1) << "the queue kept a reference";
 }
 
-TEST(BoundedQueue, ManyProducersOneConsumerEveryAcceptedItemOnceInEachProducersOrder) {
+TEST(BoundedQueue, ManyProducersOneConsumerEveryItemOnceInEachProducersOrder) {
+  // Producers that meet a full queue (small on purpose) keep their item and try again, so every item
+  // must come out once, in its producer's order, whatever the interleaving.
   constexpr int kProducers = 4;
-  constexpr int kItems = 50'000;
-  BoundedQueue<Item> queue(256);  // small: producers meet a full queue often
+  constexpr int kItems = 20'000;
+  BoundedQueue<Item> queue(64);
   std::atomic<int> running{kProducers};
-  std::vector<std::vector<int>> accepted(kProducers);
   std::vector<std::thread> producers;
   for (int p = 0; p < kProducers; ++p)
     producers.emplace_back([&, p] {
       for (int i = 0; i < kItems; ++i) {
         Item item{p, i, std::to_string(i)};
-        if (queue.push(std::move(item))) accepted[p].push_back(i);  // refused ones are dropped, as publish() does
+        while (!queue.push(std::move(item))) {
+          ASSERT_EQ(item.seq, i) << "a refused push left the item to its producer";
+          std::this_thread::yield();
+        }
       }
       running.fetch_sub(1);
     });
   std::vector<std::vector<int>> seen(kProducers);
   Item out;
-  while (running.load() > 0) {
+  const auto take = [&] {
     while (queue.pop(out)) {
       ASSERT_EQ(out.payload, std::to_string(out.seq));
       seen[out.producer].push_back(out.seq);
     }
+  };
+  while (running.load() > 0) {
+    take();
     std::this_thread::yield();
   }
   for (auto& t : producers) t.join();
-  while (queue.pop(out)) seen[out.producer].push_back(out.seq);
-  std::size_t total = 0;
-  for (int p = 0; p < kProducers; ++p) {
-    EXPECT_EQ(seen[p], accepted[p]) << "producer " << p << ": every accepted item, once, in order";
-    total += seen[p].size();
-  }
-  EXPECT_GT(total, 256u);
+  take();
+  std::vector<int> expected(kItems);
+  for (int i = 0; i < kItems; ++i) expected[i] = i;
+  for (int p = 0; p < kProducers; ++p) EXPECT_EQ(seen[p], expected) << "producer " << p;
 }
 
 }  // namespace
