@@ -61,10 +61,6 @@ proto::DeviceStatus proto_status(DeviceState s) {
   return proto::DeviceStatus::kLost;
 }
 
-std::string error_reply(proto::ErrorCode code, const std::string& message, const proto::Request& request) {
-  return proto::encode_error(code, message, request.id, proto::command_name(request.body));
-}
-
 }  // namespace
 
 DaemonBackend::DaemonBackend(DaemonConfig config, RunOptions options)
@@ -86,17 +82,16 @@ Expected<void> DaemonBackend::start(EventSink& sink) {
   engine_options.segment_observer = [this](core::StreamId id, const core::SegmentResult& r,
                                            std::span<const core::Vec3> acc,
                                            const core::EstimatorParams& p) { on_segment(id, r, acc, p); };
+  engine_options.output = this;
   engine_ = std::make_unique<core::PipelineEngine>(config_.pipeline, engine_options);
-  engine_->set_output_callback([this] { drain_events(); });
   engine_->start();
 
   if (options_.replay) {
     const double speed = options_.speed_max ? 0.0 : options_.speed.value_or(1.0);
     auto replay = ReplaySource::open(*options_.replay, speed, *engine_, *this, core::SteadyClock::instance(),
-                                     [this](std::uint64_t pushed) {
-                                       const core::EngineCounters c = engine_->counters();
-                                       return c.items >= pushed && c.events - c.dropped_events == events_handed_.load();
-                                     });
+                                     // An item's events are in the server's queue before the
+                                     // engine counts the item (EngineOutput, items_ release).
+                                     [this](std::uint64_t pushed) { return engine_->counters().items >= pushed; });
     if (!replay) return replay.error();
     replay_ = std::move(*replay);
     replay_->start();
@@ -316,127 +311,137 @@ void DaemonBackend::calibration_done(const std::string& stream, bool ofi, bool o
   if (auto it = descriptions_.find(stream); !ofi && it != descriptions_.end()) it->second.calibrated = true;
 }
 
-void DaemonBackend::drain_events() {
-  if (sink_ == nullptr) return;
-  core::PipelineEvent event;
-  while (engine_->pop(event)) {
-    std::visit(
-        [this](const auto& e) {
-          using T = std::decay_t<decltype(e)>;
-          if constexpr (std::is_same_v<T, core::SegmentResult>) {
-            const std::string name = stream_name(e.stream);
-            sink_->publish(
-                Event{proto::ServerClass::kDistance, name, proto::encode_distance(e, name, now()), nullptr, {}});
-          } else if constexpr (std::is_same_v<T, core::SegmentEventInfo>) {
-            const std::string name = stream_name(e.stream);
-            std::shared_ptr<SegmentProfileData> profile;
-            if (e.state == core::SegmentState::kClosed) {
-              auto it = pending_profiles_.find(e.stream);
-              if (it != pending_profiles_.end()) {
-                profile = std::move(it->second);
-                pending_profiles_.erase(it);
-                if (profile) profile->event = e;
-              }
+bool DaemonBackend::publish(const core::PipelineEvent& event) {
+  EventSink* sink = sink_;
+  if (sink == nullptr) return false;
+  // enqueue, not publish: flush() wakes the server once for the batch.
+  return std::visit(
+      [&](const auto& e) -> bool {
+        using T = std::decay_t<decltype(e)>;
+        if constexpr (std::is_same_v<T, core::SegmentResult>) {
+          const std::string name = stream_name(e.stream);
+          return sink->enqueue(
+              Event{proto::ServerClass::kDistance, name, proto::encode_distance(e, name, now()), nullptr, {}});
+        } else if constexpr (std::is_same_v<T, core::SegmentEventInfo>) {
+          const std::string name = stream_name(e.stream);
+          std::shared_ptr<SegmentProfileData> profile;
+          if (e.state == core::SegmentState::kClosed) {
+            // on_segment ran for this segment just before its DISTANCE and SEGMENT were emitted.
+            auto it = pending_profiles_.find(e.stream);
+            if (it != pending_profiles_.end()) {
+              profile = std::move(it->second);
+              pending_profiles_.erase(it);
+              if (profile) profile->event = e;
             }
-            const proto::WallTime time = now();
-            if (profile) profile->time = time;  // the same `time` with or without a profile
-            sink_->publish(Event{proto::ServerClass::kSegment,
-                                 name,
-                                 proto::encode_segment(e, name, nullptr, 0, time),
-                                 std::move(profile),
-                                 {}});
-          } else if constexpr (std::is_same_v<T, core::CalibrationResult>) {
-            const std::string name = stream_name(e.stream);
-            const bool ofi = e.kind == core::CalibrationKind::kOfi;
-            sink_->publish(Event{proto::ServerClass::kCalibration,
-                                 name,
-                                 proto::encode_calibration(e, name, now()),
-                                 nullptr,
-                                 {},
-                                 ofi,
-                                 e.ok});
-            // The CALIBRATION itself announces the change of `calibrated`: a DEVICE of its own, from
-            // this thread, would interleave with the device (or replay) thread's DEVICE objects in a
-            // different order on every replay.
-            calibration_done(name, ofi, e.ok);
-          } else if constexpr (std::is_same_v<T, core::BoutResult>) {
-            const std::string name = stream_name(e.stream);
-            sink_->publish(Event{proto::ServerClass::kBout, name, proto::encode_bout(e, name, now()), nullptr, {}});
-          } else if constexpr (std::is_same_v<T, core::StreamStateEvent>) {
-            if (recorder_) recorder_->stream_state(stream_name(e.stream), e.seed);
-          } else if constexpr (std::is_same_v<T, core::SampleEvent>) {
-            const std::string name = stream_name(e.stream);
-            sink_->publish(
-                Event{proto::ServerClass::kSample, name, proto::encode_sample(e.sample, name, e.host), nullptr, {}});
           }
-        },
-        event);
-    events_handed_.fetch_add(1, std::memory_order_release);
-  }
+          const proto::WallTime time = now();
+          if (profile) profile->time = time;  // the same `time` with or without a profile
+          return sink->enqueue(Event{proto::ServerClass::kSegment,
+                                     name,
+                                     proto::encode_segment(e, name, nullptr, 0, time),
+                                     std::move(profile),
+                                     {}});
+        } else if constexpr (std::is_same_v<T, core::CalibrationResult>) {
+          const std::string name = stream_name(e.stream);
+          const bool ofi = e.kind == core::CalibrationKind::kOfi;
+          const bool queued = sink->enqueue(Event{proto::ServerClass::kCalibration,
+                                                  name,
+                                                  proto::encode_calibration(e, name, now()),
+                                                  nullptr,
+                                                  {},
+                                                  ofi,
+                                                  e.ok});
+          // The CALIBRATION itself announces the change of `calibrated`: a DEVICE of its own, from
+          // this thread, would interleave with the device (or replay) thread's DEVICE objects in a
+          // different order on every replay.
+          calibration_done(name, ofi, e.ok);
+          return queued;
+        } else if constexpr (std::is_same_v<T, core::BoutResult>) {
+          const std::string name = stream_name(e.stream);
+          return sink->enqueue(Event{proto::ServerClass::kBout, name, proto::encode_bout(e, name, now()), nullptr, {}});
+        } else if constexpr (std::is_same_v<T, core::StreamStateEvent>) {
+          if (recorder_) recorder_->stream_state(stream_name(e.stream), e.seed);
+          return true;
+        } else if constexpr (std::is_same_v<T, core::SampleEvent>) {
+          const std::string name = stream_name(e.stream);
+          return sink->enqueue(
+              Event{proto::ServerClass::kSample, name, proto::encode_sample(e.sample, name, e.host), nullptr, {}});
+        } else {
+          // MarkEvent: a mark's MARK object goes out when it is requested (handle) or replayed
+          // (on_replayed_mark); the pipeline's echo of it carries nothing for the clients.
+          return true;
+        }
+      },
+      event);
 }
 
-std::string DaemonBackend::handle(const proto::Request& request) {
+void DaemonBackend::flush() {
+  if (EventSink* sink = sink_; sink != nullptr) sink->wake();
+}
+
+BackendReply DaemonBackend::handle(const proto::Request& request) {
   return std::visit(
-      [&](const auto& body) -> std::string {
+      [&](const auto& body) -> BackendReply {
         using T = std::decay_t<decltype(body)>;
         if constexpr (std::is_same_v<T, proto::DevicesRequest>) {
           std::vector<proto::DeviceState> states;
           for (const auto& s : device_status()) states.push_back(device_state(s));
-          return proto::encode_devices(states, request.id, now());
+          return BackendReply::ok(proto::encode_devices(states, request.id, now()));
         } else if constexpr (std::is_same_v<T, proto::MarkRequest>) {
           if (!devices_)
-            return error_reply(proto::ErrorCode::kFailed, "a replay takes its marks from the capture", request);
+            return BackendReply::failed(proto::ErrorCode::kFailed, "a replay takes its marks from the capture");
           std::uint32_t id = 0;
           {
             std::lock_guard lock(mutex_);
             id = ++mark_id_;
           }
           auto reached = devices_->mark([&](std::string_view s) { return body.streams.matches(s); }, id, body.label);
-          if (reached.empty()) return error_reply(proto::ErrorCode::kNoStream, "no streaming stream matches", request);
+          if (reached.empty()) return BackendReply::failed(proto::ErrorCode::kNoStream, "no streaming stream matches");
           // The host time of the request: the device threads put the mark into their byte streams
           // (and the capture) a read later.
           proto::MarkInfo info{body.label, reached, core::SteadyClock::instance().now_ns()};
           sink_->publish(
               Event{proto::ServerClass::kMark, "", proto::encode_mark(info, {}, now()), nullptr, info.streams});
-          return proto::encode_mark(info, request.id, now());
+          return BackendReply::ok(proto::encode_mark(info, request.id, now()));
         } else if constexpr (std::is_same_v<T, proto::CalibrateRequest>) {
           if (!devices_)
-            return error_reply(proto::ErrorCode::kFailed, "a replay takes its calibrations from the capture", request);
+            return BackendReply::failed(proto::ErrorCode::kFailed, "a replay takes its calibrations from the capture");
           const auto selected = [&](std::string_view s) { return body.streams.matches(s); };
           // A second request would silently restart the first one's window: refuse it instead.
           // (Requests other than record run one at a time on the server thread.)
           if (auto running = calibration_running(selected, body.ofi))
-            return error_reply(
-                proto::ErrorCode::kBusy,
-                std::string(body.ofi ? "an OFI" : "an orientation") + " calibration is already running on " + *running,
-                request);
+            return BackendReply::failed(proto::ErrorCode::kBusy, std::string(body.ofi ? "an OFI" : "an orientation") +
+                                                                     " calibration is already running on " + *running);
           auto reached = devices_->calibrate(selected, body.ofi);
-          if (reached.empty()) return error_reply(proto::ErrorCode::kNoStream, "no streaming stream matches", request);
+          if (reached.empty()) return BackendReply::failed(proto::ErrorCode::kNoStream, "no streaming stream matches");
           calibration_started(reached, body.ofi);
-          return proto::encode_calibrate(proto::CalibrateInfo{body.ofi, reached}, request.id);
+          BackendReply reply =
+              BackendReply::ok(proto::encode_calibrate(proto::CalibrateInfo{body.ofi, reached}, request.id));
+          reply.calibrating = std::move(reached);
+          return reply;
         } else if constexpr (std::is_same_v<T, proto::RecordRequest>) {
-          if (!recorder_) return error_reply(proto::ErrorCode::kFailed, "a replay does not record", request);
+          if (!recorder_) return BackendReply::failed(proto::ErrorCode::kFailed, "a replay does not record");
           switch (body.action) {
             case proto::RecordAction::kStart: {
               auto started = recorder_->start(body.name);
               if (!started)
-                return error_reply(
+                return BackendReply::failed(
                     started.error().code == Errc::kBusy ? proto::ErrorCode::kBusy : proto::ErrorCode::kFailed,
-                    started.error().message, request);
+                    started.error().message);
               // Every streaming stream's state at a point of its device's byte stream goes into the
               // capture (stream_state), so that a replay resumes there rather than from the motion
               // the recording may start in (issue 13; proto/CAPTURE.md "Stream state").
               if (devices_) devices_->snapshot();
-              return proto::encode_record(*started, request.id, now());
+              return BackendReply::ok(proto::encode_record(*started, request.id, now()));
             }
             case proto::RecordAction::kStop:
-              return proto::encode_record(recorder_->stop(), request.id, now());
+              return BackendReply::ok(proto::encode_record(recorder_->stop(), request.id, now()));
             case proto::RecordAction::kStatus:
-              return proto::encode_record(recorder_->state(), request.id, now());
+              return BackendReply::ok(proto::encode_record(recorder_->state(), request.id, now()));
           }
-          return error_reply(proto::ErrorCode::kBadArg, "unknown record action", request);
+          return BackendReply::failed(proto::ErrorCode::kBadArg, "unknown record action");
         } else {
-          return error_reply(proto::ErrorCode::kFailed, "not a backend command", request);
+          return BackendReply::failed(proto::ErrorCode::kFailed, "not a backend command");
         }
       },
       request.body);

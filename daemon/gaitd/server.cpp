@@ -8,7 +8,6 @@
 #include <grp.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
-#include <nlohmann/json.hpp>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -133,6 +132,13 @@ void set_keepalive(int fd) {
   ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPCNT, &count, sizeof count);
 }
 
+// The line a backend's reply sends: its object, or the ERROR for the request (its id and cmd).
+std::string reply_line(const proto::Request& request, BackendReply reply) {
+  if (reply.error)
+    return proto::encode_error(reply.error->code, reply.error->message, request.id, proto::command_name(request.body));
+  return std::move(reply.line);
+}
+
 template <class... F>
 struct Overloaded : F... {
   using F::operator()...;
@@ -160,8 +166,9 @@ Server::~Server() {
   sessions_.clear();
   for (auto& [id, session] : sessions) session->close(CloseReason::kServerStop, "server destroyed");
   close_listeners();
-  Event* e = nullptr;
-  while (events_.pop(e)) delete e;
+  Event e;
+  while (events_.pop(e)) {
+  }
 }
 
 Expected<void> Server::open() {
@@ -472,6 +479,12 @@ bool Server::watched(proto::ServerClass cls) const {
 }
 
 bool Server::publish(Event event) {
+  if (!enqueue(std::move(event))) return false;
+  wake();
+  return true;
+}
+
+bool Server::enqueue(Event event) {
   const bool distance = event.cls == proto::ServerClass::kDistance;
   auto drop = [&] {
     totals_.events_dropped.fetch_add(1, std::memory_order_relaxed);
@@ -479,27 +492,29 @@ bool Server::publish(Event event) {
     return false;
   };
   if (!accepting_events_.load(std::memory_order_acquire)) return drop();
-  auto* e = new Event(std::move(event));
-  if (!events_.push(e)) {
-    delete e;
+  if (!events_.push(std::move(event))) {
     if (distance) log()->error("event hand-off full: a DISTANCE object was dropped (server thread stalled?)");
     return drop();
   }
   totals_.events.fetch_add(1, std::memory_order_relaxed);
-  if (!drain_posted_.exchange(true, std::memory_order_acq_rel)) asio::post(io_, [this] { drain_events(); });
   return true;
+}
+
+void Server::wake() {
+  // One post for however many events arrive before the server thread looks (drain_events clears
+  // the flag before it pops, so an event it does not see brings a post of its own).
+  if (!drain_posted_.exchange(true, std::memory_order_acq_rel)) asio::post(io_, [this] { drain_events(); });
 }
 
 void Server::drain_events() {
   drain_posted_.store(false, std::memory_order_release);
-  Event* e = nullptr;
+  Event event;
   std::size_t handled = 0;
-  while (events_.pop(e)) {
-    const std::unique_ptr<Event> owned(e);
-    dispatch(*owned);
+  while (events_.pop(event)) {
+    dispatch(event);
     // Give clients' reads and writes a turn during a burst.
     if (++handled == 256) {
-      if (!drain_posted_.exchange(true, std::memory_order_acq_rel)) asio::post(io_, [this] { drain_events(); });
+      wake();
       return;
     }
   }
@@ -582,21 +597,14 @@ std::string Server::handle(ClientSession& session, const proto::Request& request
                         },
                         [&](const proto::CalibrateRequest& calibrate) -> std::string {
                           if (backend_ == nullptr) return no_backend_reply(request, calibrate, now);
-                          std::string reply = backend_->handle(request);
+                          BackendReply reply = backend_->handle(request);
                           // The requester gets the results too, watching or not (PROTOCOL.md
-                          // calibrate): on the streams the CALIBRATE reply names.
-                          const auto j = nlohmann::json::parse(reply, nullptr, false);
-                          if (j.is_object() && j.value("class", "") == "CALIBRATE" && j.contains("streams") &&
-                              j["streams"].is_array()) {
-                            std::vector<std::string> streams;
-                            for (const auto& s : j["streams"])
-                              if (s.is_string()) streams.push_back(s.get<std::string>());
-                            session.expect_calibrations(calibrate.ofi, streams);
-                          }
-                          return reply;
+                          // calibrate): on the streams the calibration started on.
+                          if (!reply.error) session.expect_calibrations(calibrate.ofi, reply.calibrating);
+                          return reply_line(request, std::move(reply));
                         },
                         [&](const auto& other) -> std::string {
-                          if (backend_ != nullptr) return backend_->handle(request);
+                          if (backend_ != nullptr) return reply_line(request, backend_->handle(request));
                           return no_backend_reply(request, other, now);
                         },
                     },
@@ -617,7 +625,7 @@ void Server::handle_deferred(std::shared_ptr<ClientSession> session, proto::Requ
 void Server::defer(proto::Request request, std::function<void(std::string)> reply) {
   asio::post(worker_, [this, reply = std::move(reply), request = std::move(request)]() mutable {
     std::string line = worker_open_.load(std::memory_order_acquire)
-                           ? backend_->handle(request)
+                           ? reply_line(request, backend_->handle(request))
                            : proto::encode_error(proto::ErrorCode::kFailed, "gaitd is stopping", request.id,
                                                  proto::command_name(request.body));
     asio::post(io_, [reply = std::move(reply), line = std::move(line)]() mutable { reply(std::move(line)); });
@@ -633,7 +641,7 @@ void Server::run_request(proto::Request request, std::function<void(std::string)
   if (std::holds_alternative<proto::PingRequest>(request.body)) {
     reply(proto::encode_pong(request.id, now));
   } else if (backend_ != nullptr) {
-    reply(backend_->handle(request));
+    reply(reply_line(request, backend_->handle(request)));
   } else {
     reply(no_backend_reply(request, request.body, now));
   }

@@ -7,6 +7,7 @@ gaitd_test(test_config_settings SOURCES config_settings_test.cpp LIBS gaitd_conf
 add_test(NAME test_config_doc COMMAND gaitd_config_doc --check ${PROJECT_SOURCE_DIR}/docs/CONFIGURATION.md)
 set_tests_properties(test_config_doc PROPERTIES LABELS unit TIMEOUT 60)
 gaitd_test(test_daemon_server SOURCES server_test.cpp LIBS gaitd_daemon LABELS unit concurrency)
+gaitd_test(test_daemon_event_queue SOURCES event_queue_test.cpp LIBS gaitd_daemon LABELS unit concurrency)
 gaitd_test(test_daemon_device_link SOURCES device_link_test.cpp LIBS gaitd_daemon LABELS unit)
 # The real gaitd binary: socket activation, sd_notify, signals, exit codes.
 gaitd_test(test_gaitd_process SOURCES gaitd_process_test.cpp LIBS gaitd_daemon LABELS system)
