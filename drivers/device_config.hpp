@@ -5,11 +5,16 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "core/sensor.hpp"
 
 namespace gaitd::drivers {
+
+// A value of a family's own [[device]] key as the configuration file wrote it (TOML boolean,
+// integer, float or string).
+using ConfigValue = std::variant<bool, std::int64_t, double, std::string>;
 
 struct DeviceConfig {
   std::string driver;                // a live family of the registry: "xsens-mti" | "shimmer3"
@@ -17,13 +22,23 @@ struct DeviceConfig {
   std::string name;                  // optional label; default: the device id
   double rate_hz = 0.0;              // 0 = driver default (Xsens 100 Hz legacy / 400 Hz MTData2, Shimmer3 512 Hz)
   std::vector<std::string> sensors;  // empty = driver default (Xsens: acc, gyr, mag; Shimmer3: accel_ln, accel_wr, mag)
-  double wr_range_g = 8.0;           // Shimmer3 wide-range accelerometer range: 2, 4, 8, 16
   std::uint32_t baud = 0;            // 0 = detect (Xsens) / 115200
-  std::string output = "auto";       // Xsens: "auto" | "mtdata2" | "legacy"
+  // The family's own keys (DriverFactory::keys: Shimmer3 wr_range_g, Xsens output), as the family's
+  // `store` checked and kept them; a key the table did not give is absent (the family's default).
+  std::map<std::string, ConfigValue> family;
   // The daemon's read pacing while streaming (docs/CONFIGURATION.md): at most one read per this
   // interval unless a segment may be about to close; 0 = read every frame as it arrives.
   double read_pacing_ms = 8.0;
 };
+
+// `config.family[key]` as T, or `fallback` when absent (or, which a store never leaves, of another type).
+template <class T>
+T family_value(const DeviceConfig& config, const std::string& key, T fallback) {
+  const auto it = config.family.find(key);
+  if (it == config.family.end()) return fallback;
+  const T* value = std::get_if<T>(&it->second);
+  return value != nullptr ? *value : fallback;
+}
 
 // What is wrong with a [[device]] table, as the family that checked it says: the key (as [[device]]
 // spells it; "driver" for the table as a whole) and why, so that the configuration reader points at

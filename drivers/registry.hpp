@@ -22,9 +22,6 @@
 
 namespace gaitd::drivers {
 
-// A value of a family's own [[device]] key as the configuration file wrote it (TOML boolean,
-// integer, float or string); the family turns it into its DeviceConfig field.
-using ConfigValue = std::variant<bool, std::int64_t, double, std::string>;
 // "a boolean", "an integer", "a float", "a string": for the family's messages.
 const char* config_value_type(const ConfigValue& value);
 

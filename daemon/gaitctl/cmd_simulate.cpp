@@ -62,7 +62,7 @@ int run_simulate(const SimulateCliOptions& o) {
       request.emulator.sensor = emulated->sensor;
       if (o.rate <= 0.0) request.device.rate_hz = walker.rate_hz;
       request.device.sensors = walker.sensors;
-      request.device.wr_range_g = walker.wr_range_g;
+      request.device.family = walker.family;
     }
     pipeline.segmentation.mode = core::SegmentationMode::kGait;
     pipeline.axis = core::Axis::kTravel;

@@ -144,7 +144,7 @@ std::vector<drivers::DeviceConfig> simulated_devices(const std::string& scenario
     xsens.rate_hz = 200.0;
     shimmer.port = "emulate:" + scenario + ",model=shimmer3-ls,seed=1";
     shimmer.rate_hz = 256.0;
-    shimmer.wr_range_g = 16.0;
+    shimmer.family["wr_range_g"] = 16.0;
     shimmer.sensors = {"accel_ln", "accel_wr", "gyro", "mag"};
     return {xsens, shimmer};
   }

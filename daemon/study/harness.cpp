@@ -152,7 +152,7 @@ Expected<void> run_device(const SensorSpec& family, const std::vector<std::strin
   request.device.driver = family.driver;
   request.device.port = "emulate:" + scenario;
   request.device.rate_hz = family.rate_hz;
-  if (family.driver == "shimmer3") request.device.wr_range_g = 8.0;  // Table 3: WR at ±8 g
+  if (family.driver == "shimmer3") request.device.family["wr_range_g"] = 8.0;  // Table 3: WR at ±8 g
   request.emulator.model = family.model;
   request.emulator.scenario = scenario;
   request.emulator.seed = seed;

@@ -40,9 +40,9 @@ std::optional<ConfigProblem> plan_from_config(const DeviceConfig& config, Driver
     if (!plan.ln_accel && !plan.wr_accel)
       return ConfigProblem{"sensors", "a Shimmer3 stream needs accel_ln or accel_wr"};
   }
-  plan.wr_range_g = config.wr_range_g;
+  plan.wr_range_g = configured_wr_range_g(config);
   if (plan.wr_accel && !wr_range_code(plan.wr_range_g, ImuGeneration::kLsm303dlhc))
-    return ConfigProblem{"wr_range_g", std::to_string(config.wr_range_g) + " (the LSM303 ranges are 2, 4, 8, 16 g)"};
+    return ConfigProblem{std::string(kKeyWrRange), std::to_string(plan.wr_range_g) + " (the LSM303 ranges are 2, 4, 8, 16 g)"};
   return std::nullopt;
 }
 

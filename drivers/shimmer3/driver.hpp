@@ -19,6 +19,12 @@ namespace gaitd::drivers::shimmer3 {
 // The log component of the family (DriverFactory::logger, [log] components).
 inline constexpr std::string_view kLogComponent = "shimmer3";
 
+// The family's [[device]] key: the wide-range accelerometer's full scale, g (2, 4, 8, 16; default 8).
+inline constexpr std::string_view kKeyWrRange = "wr_range_g";
+inline double configured_wr_range_g(const DeviceConfig& config) {
+  return family_value(config, std::string(kKeyWrRange), 8.0);
+}
+
 // Bounded waits (JAVA ShimmerBluetooth: 5 s per command when idle, 2 s while streaming; §6).
 struct DriverTiming {
   std::int64_t command_timeout_ns = 5'000'000'000;

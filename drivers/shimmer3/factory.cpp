@@ -47,11 +47,11 @@ std::optional<std::string> store_wr_range(DeviceConfig& config, const ConfigValu
     std::snprintf(got, sizeof got, "%g", g);
     return std::string("must be 2, 4, 8 or 16 (got ") + got + ")";
   }
-  config.wr_range_g = g;
+  config.family[std::string(shimmer3::kKeyWrRange)] = g;
   return std::nullopt;
 }
 
-constexpr std::array<FamilyKey, 1> kKeys = {{{"wr_range_g", &store_wr_range}}};
+constexpr std::array<FamilyKey, 1> kKeys = {{{shimmer3::kKeyWrRange, &store_wr_range}}};
 
 // No USB device is claimed. A Shimmer3 streams over Bluetooth SPP (/dev/rfcommN, which is not
 // USB). Its dock is an FTDI FT2232-style adapter (two ttys: bootloader and device) whose UART

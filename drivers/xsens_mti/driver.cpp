@@ -208,9 +208,9 @@ std::string emulated_output(const std::string& port) {
 
 // What the configured output can run at. The driver checks this at every start; the factory's
 // check_config (at load) also knows the generation of an emulated port.
-std::optional<ConfigProblem> settings_problem(const DeviceConfig& config) {
-  if (config.output != "auto" && config.output != "mtdata2" && config.output != "legacy")
-    return ConfigProblem{"output", "'" + config.output + "' (expected auto, mtdata2 or legacy)"};
+std::optional<ConfigProblem> settings_problem(const DeviceConfig& config, const std::string& output) {
+  if (output != "auto" && output != "mtdata2" && output != "legacy")
+    return ConfigProblem{std::string(kKeyOutput), "'" + output + "' (expected auto, mtdata2 or legacy)"};
   if (!(config.rate_hz >= 0.0) || !std::isfinite(config.rate_hz))
     return ConfigProblem{"rate_hz", "must be a positive number of Hz"};
   for (const std::string& s : config.sensors)
@@ -218,9 +218,9 @@ std::optional<ConfigProblem> settings_problem(const DeviceConfig& config) {
       return ConfigProblem{"sensors", "unknown Xsens MTi sensor '" + s + "' (acc, gyr, mag)"};
   if (config.rate_hz == 0.0) return std::nullopt;  // the generation's default
   const std::string rate = format_hz(config.rate_hz);
-  if (config.output == "mtdata2" && !mtdata2_rate(config.rate_hz))
+  if (output == "mtdata2" && !mtdata2_rate(config.rate_hz))
     return ConfigProblem{"rate_hz", rate + ": MTData2 devices output at " + kMtdata2Rates};
-  if (config.output == "legacy" && !legacy_rate(config.rate_hz))
+  if (output == "legacy" && !legacy_rate(config.rate_hz))
     return ConfigProblem{"rate_hz", rate + ": the legacy MTi samples at 1.76–512 Hz"};
   if (!mtdata2_rate(config.rate_hz) && !legacy_rate(config.rate_hz))
     return ConfigProblem{"rate_hz",
@@ -232,10 +232,9 @@ std::optional<ConfigProblem> settings_problem(const DeviceConfig& config) {
 std::optional<ConfigProblem> check_config(const DeviceConfig& device) {
   // output = "auto" on an emulated port is known at load: a rate its model cannot run at is a
   // configuration error (exit 2, CONFIGURATION.md), not a device lost at run time.
-  DeviceConfig config = device;
-  if (const std::string emulated = emulated_output(device.port); config.output == "auto" && !emulated.empty())
-    config.output = emulated;
-  return settings_problem(config);
+  std::string output = configured_output(device);
+  if (const std::string emulated = emulated_output(device.port); output == "auto" && !emulated.empty()) output = emulated;
+  return settings_problem(device, output);
 }
 
 Expected<void> XsensDriver::configure_mtdata2(Transport& transport, bool& unsupported) {
@@ -308,7 +307,7 @@ Expected<void> XsensDriver::start(Transport& transport) {
     ~Done() { flag = false; }
   } done{answer_wakeup_};
 
-  if (auto problem = settings_problem(config_)) return fail(Errc::kInvalidArgument, problem->key + ": " + problem->why);
+  if (auto problem = settings_problem(config_, configured_output(config_))) return fail(Errc::kInvalidArgument, problem->key + ": " + problem->why);
   if (!config_.sensors.empty()) {
     want_gyro_ = std::find(config_.sensors.begin(), config_.sensors.end(), "gyr") != config_.sensors.end() ||
                  std::find(config_.sensors.begin(), config_.sensors.end(), "gyro") != config_.sensors.end();
@@ -335,11 +334,12 @@ Expected<void> XsensDriver::start(Transport& transport) {
   }
 
   const std::uint64_t device_id = session_.device_id().value_or(0);
-  bool legacy = config_.output == "legacy" || (config_.output == "auto" && is_legacy_device_id(device_id));
+  const std::string output = configured_output(config_);
+  bool legacy = output == "legacy" || (output == "auto" && is_legacy_device_id(device_id));
   if (!legacy) {
     bool unsupported = false;
     auto r = configure_mtdata2(transport, unsupported);
-    if (!r && !(unsupported && config_.output == "auto")) return r;
+    if (!r && !(unsupported && output == "auto")) return r;
     legacy = !r;  // the device does not know SetOutputConfiguration: a legacy MTi
   }
   if (legacy)

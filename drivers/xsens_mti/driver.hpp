@@ -27,6 +27,12 @@ namespace gaitd::drivers::xsens {
 // The log component of the family (DriverFactory::logger, [log] components).
 inline constexpr std::string_view kLogComponent = "xsens";
 
+// The family's [[device]] key: which generation's messages to configure ("auto", "mtdata2", "legacy").
+inline constexpr std::string_view kKeyOutput = "output";
+inline std::string configured_output(const DeviceConfig& config) {
+  return family_value(config, std::string(kKeyOutput), std::string("auto"));
+}
+
 // Bounds of every wait (defaults follow xbus.md §2/§5; tests may shorten them).
 struct DriverTiming {
   std::int64_t read_chunk_ns = 50'000'000;          // longest single read (DeviceLink's slice)

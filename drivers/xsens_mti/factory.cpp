@@ -21,11 +21,11 @@ std::optional<std::string> store_output(DeviceConfig& config, const ConfigValue&
   if (text == nullptr) return std::string("must be a string (got ") + config_value_type(value) + ")";
   if (*text != "auto" && *text != "mtdata2" && *text != "legacy")
     return "must be one of auto, mtdata2, legacy (got \"" + *text + "\")";
-  config.output = *text;
+  config.family[std::string(xsens::kKeyOutput)] = *text;
   return std::nullopt;
 }
 
-constexpr std::array<FamilyKey, 1> kKeys = {{{"output", &store_output}}};
+constexpr std::array<FamilyKey, 1> kKeys = {{{xsens::kKeyOutput, &store_output}}};
 
 // xbus.md §5 (SDK scanner.cpp isXsensUsbDevice): Xsens VID 0x2639 with any PID except 0x0100 (the
 // body pack), and the FTDI-based Xsens converters 0403:D388–D38F. Of these, only 2639:00xx (the

@@ -500,7 +500,7 @@ int main(int argc, char** argv) {
       dev->driver = d.driver;
       dev->device_config.driver = d.driver;
       dev->device_config.rate_hz = static_cast<int>(o.rate);
-      if (dev->driver == "xsens-mti") dev->device_config.output = "legacy";
+      if (dev->driver == "xsens-mti") dev->device_config.family["output"] = std::string("legacy");
       dev->emulator_config.model = d.model;
       dev->emulator_config.scenario = o.scenario;
       dev->emulator_config.seed = d.seed;
@@ -553,14 +553,24 @@ int main(int argc, char** argv) {
     const drivers::DeviceConfig& c = dev->device_config;
     toml += "[[device]]\ndriver = \"" + dev->driver + "\"\nport = \"" + dev->pty.slave_path +
             "\"\nrate_hz = " + std::to_string(static_cast<int>(c.rate_hz)) + "\n";
-    if (c.output != "auto") toml += "output = \"" + c.output + "\"\n";
     if (!c.sensors.empty()) {
       toml += "sensors = [";
       for (std::size_t i = 0; i < c.sensors.size(); ++i) toml += (i ? ", \"" : "\"") + c.sensors[i] + "\"";
       toml += "]\n";
     }
-    if (c.wr_range_g != drivers::DeviceConfig{}.wr_range_g)
-      toml += "wr_range_g = " + std::to_string(static_cast<int>(c.wr_range_g)) + "\n";
+    // The family's own keys (wr_range_g, output), as TOML.
+    for (const auto& [key, value] : c.family)
+      std::visit(
+          [&](const auto& v) {
+            using V = std::decay_t<decltype(v)>;
+            if constexpr (std::is_same_v<V, std::string>)
+              toml += key + " = \"" + v + "\"\n";
+            else if constexpr (std::is_same_v<V, bool>)
+              toml += key + (v ? " = true\n" : " = false\n");
+            else
+              toml += key + " = " + std::to_string(v) + "\n";
+          },
+          value);
     if (o.read_pacing_ms >= 0.0) toml += "read_pacing_ms = " + std::to_string(o.read_pacing_ms) + "\n";
   }
   if (!o.extra_config.empty()) {

@@ -49,7 +49,7 @@ DeviceConfig config_512hz() {
   DeviceConfig config;
   config.driver = "shimmer3";
   config.rate_hz = 512;
-  config.wr_range_g = 8;
+  config.family["wr_range_g"] = 8.0;
   return config;
 }
 

@@ -12,6 +12,8 @@
 
 #include "daemon/gaitd/device_manager.hpp"
 #include "drivers/registry.hpp"
+#include "drivers/shimmer3/driver.hpp"
+#include "drivers/xsens_mti/driver.hpp"
 
 namespace gaitd::daemon {
 namespace {
@@ -362,19 +364,20 @@ port = "emulate:paper:exp3,model=shimmer3-ls,seed=4"
   EXPECT_DOUBLE_EQ(x.rate_hz, 400.0);
   EXPECT_EQ(x.sensors, (std::vector<std::string>{"acc", "gyr"}));
   EXPECT_EQ(x.baud, 921600u);
-  EXPECT_EQ(x.output, "mtdata2");
+  EXPECT_EQ(drivers::xsens::configured_output(x), "mtdata2");
   const drivers::DeviceConfig& s = c.devices[1];
   EXPECT_EQ(s.driver, "shimmer3");
   EXPECT_EQ(s.port, "usb:0403:d38b:SH123");
-  EXPECT_DOUBLE_EQ(s.wr_range_g, 16.0);
+  EXPECT_DOUBLE_EQ(drivers::shimmer3::configured_wr_range_g(s), 16.0);
   EXPECT_DOUBLE_EQ(s.read_pacing_ms, 0.0);
-  EXPECT_EQ(s.output, "auto");
+  EXPECT_TRUE(s.family.size() == 1) << "only its own key";
   const drivers::DeviceConfig& e = c.devices[2];
   EXPECT_EQ(e.port, "emulate:paper:exp3,model=shimmer3-ls,seed=4");
   EXPECT_EQ(e.name, "");
   EXPECT_DOUBLE_EQ(e.rate_hz, 0.0);
   EXPECT_TRUE(e.sensors.empty());
-  EXPECT_DOUBLE_EQ(e.wr_range_g, 8.0);
+  EXPECT_DOUBLE_EQ(drivers::shimmer3::configured_wr_range_g(e), 8.0);
+  EXPECT_TRUE(e.family.empty());
   EXPECT_EQ(e.baud, 0u);
   EXPECT_DOUBLE_EQ(e.read_pacing_ms, 8.0);
   EXPECT_EQ(parse("[[device]]\ndriver = \"xsens-mti\"\n").devices[0].port, "auto");

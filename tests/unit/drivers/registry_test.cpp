@@ -44,16 +44,16 @@ TEST(Registry, EachFamilyStoresAndChecksItsOwnKeys) {
 
   DeviceConfig config;
   EXPECT_EQ(xsens.find_key("output")->store(config, std::string("legacy")), std::nullopt);
-  EXPECT_EQ(config.output, "legacy");
+  EXPECT_EQ(family_value<std::string>(config, "output", ""), "legacy");
   EXPECT_EQ(xsens.find_key("output")->store(config, std::string("mtdata")),
             "must be one of auto, mtdata2, legacy (got \"mtdata\")");
   EXPECT_EQ(xsens.find_key("output")->store(config, std::int64_t{2}), "must be a string (got an integer)");
-  EXPECT_EQ(config.output, "legacy") << "a refused value is not stored";
+  EXPECT_EQ(family_value<std::string>(config, "output", ""), "legacy") << "a refused value is not stored";
 
   EXPECT_EQ(shimmer.find_key("wr_range_g")->store(config, std::int64_t{16}), std::nullopt);
-  EXPECT_EQ(config.wr_range_g, 16.0);
+  EXPECT_EQ(family_value(config, "wr_range_g", 0.0), 16.0);
   EXPECT_EQ(shimmer.find_key("wr_range_g")->store(config, 4.0), std::nullopt);
-  EXPECT_EQ(config.wr_range_g, 4.0);
+  EXPECT_EQ(family_value(config, "wr_range_g", 0.0), 4.0);
   EXPECT_EQ(shimmer.find_key("wr_range_g")->store(config, 6.0), "must be 2, 4, 8 or 16 (got 6)");
   EXPECT_EQ(shimmer.find_key("wr_range_g")->store(config, true), "must be a number (got a boolean)");
 }

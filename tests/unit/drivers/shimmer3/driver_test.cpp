@@ -56,7 +56,7 @@ DeviceConfig shimmer_config(double range_g = 8.0) {
   config.driver = "shimmer3";
   config.port = "/dev/rfcomm7";
   config.rate_hz = 512;
-  config.wr_range_g = range_g;
+  config.family["wr_range_g"] = range_g;
   return config;
 }
 

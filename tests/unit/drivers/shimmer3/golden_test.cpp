@@ -92,7 +92,7 @@ Bytes generate(const Capture& c) {
     DeviceConfig dc;
     dc.driver = "shimmer3";
     dc.rate_hz = 512;
-    dc.wr_range_g = c.range_g;
+    dc.family["wr_range_g"] = c.range_g;
     if (c.gyro) dc.sensors = {"accel_ln", "accel_wr", "mag", "gyro"};
     Shimmer3Driver driver(dc, sink, clock);
     EXPECT_TRUE(driver.start(tap));

@@ -224,7 +224,7 @@ TEST(XsensDriver, DeviceErrorIsReportedByName) {
   ec.scenario = "static";
   Rig rig(ec);
   DeviceConfig dc;
-  dc.output = "mtdata2";  // a legacy MTi does not know SetOutputConfiguration
+  dc.family["output"] = std::string("mtdata2");  // a legacy MTi does not know SetOutputConfiguration
   RecordingSink sink;
   XsensDriver driver(dc, sink, rig.clock);
   auto started = driver.start(*rig.link);
@@ -309,7 +309,7 @@ TEST(XsensDriver, UnknownConfigurationValuesNameTheKey) {
   ASSERT_FALSE(started);
   EXPECT_NE(started.error().message.find("sensors"), std::string::npos);
   dc.sensors.clear();
-  dc.output = "nmea";
+  dc.family["output"] = std::string("nmea");
   started = XsensDriver(dc, sink, clock).start(link);
   ASSERT_FALSE(started);
   EXPECT_NE(started.error().message.find("output"), std::string::npos);
