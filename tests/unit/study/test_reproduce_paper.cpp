@@ -1,14 +1,17 @@
 // CI check of the reproduction (brief item 5): reduced repetitions, the full stack (emulators →
 // drivers in simulated time → StreamPipeline), asserting the seed paper's findings rather than its
-// exact numbers. One fixed seed for the qualitative and static checks, 40 strokes per cell (of the
+// exact numbers. Three seeds for the qualitative and static checks, 40 strokes per cell (of the
 // command's 50): enough that the standard error of a cell's mean resolves the 45–50 % LRI band. The
-// 4.5 % bound at 1.7 s is checked over ten seeds (ReproducePaperSeeds). About 10 s of CPU in all.
+// 4.5 % bound at 1.7 s is checked over ten seeds (ReproducePaperSeeds). About 30 s of CPU in all.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <gtest/gtest.h>
 #include <iostream>
+#include <map>
+#include <memory>
 
 #include "daemon/study/reproduce.hpp"
 #include "daemon/study/tables.hpp"
@@ -36,12 +39,19 @@ const StaticCell* static_cell(const Reproduction& r, const std::string& sensor, 
   return nullptr;
 }
 
-class ReproducePaper : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
+// Each check runs on three seeds (the documented run's and two more): its tolerance is a sampling
+// error (standard errors of the run's own strokes, the recordings' scatter), so it must hold at any
+// seed, not the one it was written at.
+constexpr std::array<std::uint64_t, 3> kPooledSeeds = {20181215u, 1u, 2u};
+
+// One reproduction per seed, run once and shared by the checks.
+const Reproduction* run_for(std::uint64_t seed, std::string& error) {
+  static std::map<std::uint64_t, std::unique_ptr<Reproduction>> runs;
+  static std::map<std::uint64_t, std::string> errors;
+  if (!runs.contains(seed) && !errors.contains(seed)) {
     ReproduceOptions options;
     options.repetitions = 40;
-    options.seed = 20181215;
+    options.seed = seed;
     // 30 s recordings: 7 windows of 4 s each. The calibration bias is drawn once per recording, so
     // long-window CMS scatters with their number: 32 keep it within ≈ 6 % (one SE) of the model.
     options.static_duration_s = 960.0;
@@ -49,56 +59,85 @@ class ReproducePaper : public ::testing::Test {
     options.windows_s = {0.4, 1.6, 4.0};
     auto r = reproduce_paper(options);
     if (!r) {
-      error_ = r.error().message;
-      return;
+      errors[seed] = r.error().message;
+    } else {
+      runs[seed] = std::make_unique<Reproduction>(std::move(*r));
+      auto paper = load_paper_tables();
+      if (paper) std::cout << "seed " << seed << ":\n" << markdown_tables(*runs[seed], *paper);
     }
-    result_ = new Reproduction(std::move(*r));
-    auto paper = load_paper_tables();
-    if (paper) std::cout << markdown_tables(*result_, *paper);
   }
-  static void TearDownTestSuite() { delete result_; }
-  void SetUp() override { ASSERT_NE(result_, nullptr) << error_; }
-  // The quantitative findings need the paper-fit noise levels in the emulated devices. When the
-  // measured rest noise is off (beyond the ±12 % reproduce_paper() allows), they fail with the
-  // measured and the expected level: a skip would show a broken emulator profile as green.
-  static ::testing::AssertionResult profile_applied() {
-    if (result_->profile_mismatch.empty()) return ::testing::AssertionSuccess();
-    auto failure = ::testing::AssertionFailure();
-    failure << "the emulated rest noise does not match profile '" << result_->options.profile << "' (bound ±12 %):";
-    for (const auto& note : result_->notes) failure << "\n  " << note;
-    return failure;
-  }
-  static Reproduction* result_;
-  static std::string error_;
-};
-Reproduction* ReproducePaper::result_ = nullptr;
-std::string ReproducePaper::error_;
+  if (auto e = errors.find(seed); e != errors.end()) error = e->second;
+  auto it = runs.find(seed);
+  return it == runs.end() ? nullptr : it->second.get();
+}
 
-TEST_F(ReproducePaper, EveryStrokeIsSegmentedOnce) {
+// The quantitative findings need the paper-fit noise levels in the emulated devices. When the
+// measured rest noise is off (beyond the ±12 % reproduce_paper() allows), they fail with the
+// measured and the expected level: a skip would show a broken emulator profile as green.
+::testing::AssertionResult profile_matches(const Reproduction& run) {
+  if (run.profile_mismatch.empty()) return ::testing::AssertionSuccess();
+  auto failure = ::testing::AssertionFailure();
+  failure << "the emulated rest noise does not match profile '" << run.options.profile << "' (bound ±12 %):";
+  for (const auto& note : run.notes) failure << "\n  " << note;
+  return failure;
+}
+
+class ReproducePaper : public ::testing::TestWithParam<std::uint64_t> {
+ protected:
+  void SetUp() override {
+    std::string error;
+    result_ = run_for(GetParam(), error);
+    ASSERT_NE(result_, nullptr) << error;
+  }
+  ::testing::AssertionResult profile_applied() const { return profile_matches(*result_); }
+  const Reproduction* result_ = nullptr;
+};
+
+TEST_P(ReproducePaper, EveryStrokeIsSegmentedOnce) {
   for (const auto& c : result_->motion) {
     EXPECT_EQ(c.matched, c.strokes) << c.sensor << " exp " << c.experiment;
     EXPECT_EQ(c.spurious, 0u) << c.sensor << " exp " << c.experiment;
   }
 }
 
-TEST_F(ReproducePaper, LriErrsByFortyFiveToFiftyPercent) {
-  ASSERT_TRUE(profile_applied());
-  for (const auto& c : result_->motion) {
+// LRI's error is −D/2 for a time-symmetric stroke (slightly less for the sharper pulses), so the band's
+// upper edge is the expected value itself and a cell's mean scatters around it by its standard error.
+// One seed's 40 strokes resolve it on most cells but not on WR Exp 1 (3·SE = 10.6–12 % of D at seeds
+// 1 and 2, 8 % at 20181215), so the band is tested on the three seeds' strokes pooled (120 per cell,
+// SE of the pooled mean = √(Σ SE²)/3): it must lie within 3 standard errors of the pooled mean (the
+// core paper test checks the plain band on ≥ 50 strokes per cell).
+TEST(ReproducePaperPooled, LriErrsByFortyFiveToFiftyPercent) {
+  std::vector<const Reproduction*> runs;
+  for (std::uint64_t seed : kPooledSeeds) {
+    std::string error;
+    const Reproduction* run = run_for(seed, error);
+    ASSERT_NE(run, nullptr) << error;
+    ASSERT_TRUE(profile_matches(*run)) << "seed " << seed;
+    runs.push_back(run);
+  }
+  for (std::size_t i = 0; i < runs.front()->motion.size(); ++i) {
+    const auto& c = runs.front()->motion[i];
     if (c.saturated > 0) continue;  // LS in Experiments 7–8
-    // LRI's error is −D/2 for a time-symmetric stroke (slightly less for the sharper pulses), so the
-    // band's upper edge is the expected value itself: with 8 strokes the sample mean scatters by its
-    // standard error around it (2–3 % of D on LS/WR). The band must lie within 3 standard errors of
-    // the measured mean (the core paper test checks the plain band on ≥ 50 strokes per cell).
-    const auto& lri = c.methods[slot(Method::kLri)];
-    const double relative = -lri.mean / c.distance_m;
-    const double se = lri.n > 1 ? lri.sd / std::sqrt(static_cast<double>(lri.n - 1)) / c.distance_m : 0.0;
+    double mean = 0.0, se2 = 0.0;
+    for (const Reproduction* run : runs) {
+      const auto& cell = run->motion[i];
+      ASSERT_EQ(cell.sensor, c.sensor);
+      ASSERT_EQ(cell.experiment, c.experiment);
+      const auto& lri = cell.methods[slot(Method::kLri)];
+      mean += -lri.mean / cell.distance_m;
+      const double se = lri.n > 1 ? lri.sd / std::sqrt(static_cast<double>(lri.n - 1)) / cell.distance_m : 0.0;
+      se2 += se * se;
+    }
+    const auto k = static_cast<double>(runs.size());
+    const double relative = mean / k;
+    const double se = std::sqrt(se2) / k;
     EXPECT_GE(relative + 3 * se, 0.45) << c.sensor << " exp " << c.experiment << " (SE " << se << ")";
     EXPECT_LE(relative - 3 * se, 0.50) << c.sensor << " exp " << c.experiment << " (SE " << se << ")";
     EXPECT_LT(3 * se, 0.10) << "too few strokes to test the band: " << c.sensor << " exp " << c.experiment;
   }
 }
 
-TEST_F(ReproducePaper, StaticMsiAndOfiBelowAThirdOfCmsAtFourSeconds) {
+TEST_P(ReproducePaper, StaticMsiAndOfiBelowAThirdOfCmsAtFourSeconds) {
   ASSERT_TRUE(profile_applied());
   for (const char* sensor : {"xs", "ls", "wr"}) {
     const auto* c = static_cell(*result_, sensor, 4.0);
@@ -117,7 +156,7 @@ TEST_F(ReproducePaper, StaticMsiAndOfiBelowAThirdOfCmsAtFourSeconds) {
 // recordings its RMS scatters by ≈ 7 % around the model. The fit's model is held to ±20 % at every
 // t ≤ 2 s by test_paper_fit, and the default `reproduce` run (10 recordings of 60 s) in
 // docs/VALIDATION.md shows the full stack within 0.88–1.13× of the paper there.
-TEST_F(ReproducePaper, StaticCmsAndMsiMatchTableA1WithinTwentyPercent) {
+TEST_P(ReproducePaper, StaticCmsAndMsiMatchTableA1WithinTwentyPercent) {
   ASSERT_TRUE(profile_applied());
   auto paper = load_paper_tables();
   ASSERT_TRUE(paper) << paper.error().message;
@@ -134,7 +173,7 @@ TEST_F(ReproducePaper, StaticCmsAndMsiMatchTableA1WithinTwentyPercent) {
     }
 }
 
-TEST_F(ReproducePaper, LowNoiseSensorSaturatesOnlyInExperimentsSevenAndEight) {
+TEST_P(ReproducePaper, LowNoiseSensorSaturatesOnlyInExperimentsSevenAndEight) {
   for (int experiment = 1; experiment <= 8; ++experiment) {
     const auto* c = cell(*result_, "ls", experiment);
     ASSERT_NE(c, nullptr);
@@ -146,13 +185,15 @@ TEST_F(ReproducePaper, LowNoiseSensorSaturatesOnlyInExperimentsSevenAndEight) {
   }
 }
 
-TEST_F(ReproducePaper, XsPeaksAreAttenuatedRelativeToLsAndWr) {
+TEST_P(ReproducePaper, XsPeaksAreAttenuatedRelativeToLsAndWr) {
   for (int experiment = 1; experiment <= 6; ++experiment) {
     const double xs = cell(*result_, "xs", experiment)->peak_acc;
     EXPECT_LT(xs, cell(*result_, "ls", experiment)->peak_acc) << "exp " << experiment;
     EXPECT_LT(xs, cell(*result_, "wr", experiment)->peak_acc) << "exp " << experiment;
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Seeds, ReproducePaper, ::testing::ValuesIn(kPooledSeeds));
 
 // The paper's main finding at 1.7 s (Experiments 2 and 6): MSI, OFI and DDI err by at most 4.5 %
 // of D. At one seed this is a coin toss on WR Exp 2 (WR's 4 cm strokes sit at the noise floor of
