@@ -74,6 +74,7 @@ void add_stats(drivers::DecodeStats& total, const drivers::DecodeStats& more) {
 // Maps one device's session-local stream indices to global ones, and keeps what outlives a session.
 struct SessionHost::DeviceSink final : drivers::SessionSink {
   SessionHost* host = nullptr;
+  std::size_t device = 0;           // its index in the feed
   std::string name;                 // the device_added record's (configured) name, may be empty
   std::vector<std::size_t> global;  // local → global (SIZE_MAX until announced), of the current session
   std::vector<double> rates;        // local → nominal rate (Hz)
@@ -85,7 +86,7 @@ struct SessionHost::DeviceSink final : drivers::SessionSink {
   std::vector<std::size_t> owned;  // global streams this device announced, in order
 
   void on_stream(std::size_t local, const core::StreamInfo& announced) override {
-    const std::size_t id = host->register_stream(with_device_name(announced, name));
+    const std::size_t id = host->register_stream(with_device_name(announced, name), device);
     if (std::find(owned.begin(), owned.end(), id) == owned.end()) owned.push_back(id);
     if (global.size() <= local) {
       global.resize(local + 1, SIZE_MAX);
@@ -105,11 +106,13 @@ struct SessionHost::DeviceSink final : drivers::SessionSink {
 
 SessionHost::SessionHost(StreamSink& sink) : sink_(sink) {}
 
-std::size_t SessionHost::register_stream(const core::StreamInfo& info) {
-  auto it = by_name_.find(info.name);
-  if (it != by_name_.end()) return it->second;
+std::size_t SessionHost::register_stream(const core::StreamInfo& info, std::size_t owner) {
+  const auto [first, last] = by_name_.equal_range(info.name);
+  for (auto it = first; it != last; ++it)
+    if (owners_[it->second] == owner) return it->second;
   const std::size_t id = names_.size();
-  by_name_[info.name] = id;
+  by_name_.emplace(info.name, id);
+  owners_.push_back(owner);
   names_.push_back(info.name);
   timelines_.emplace_back();
   sink_.on_stream(id, info);
@@ -157,9 +160,19 @@ Expected<void> SessionHost::apply(const FeedRecord& record) {
       }
       auto sink = std::make_unique<DeviceSink>();
       sink->host = this;
+      sink->device = record.device;
       sink->name = record.name;
       sink->factory = factory;
       sink->options = record.options;
+      if (const auto& before = device_sinks_[record.device]) {
+        // The device announced again (a file can say anything): a new session of the same device, its
+        // streams continuing their timelines as after a reconnect.
+        sink->owned = before->owned;
+        sink->ended = before->ended;
+        sink->gap_lost = before->gap_lost;
+        if (devices_[record.device].session) add_stats(sink->ended, devices_[record.device].session->stats());
+        for (std::size_t id : sink->owned) timelines_[id].restart();
+      }
       devices_[record.device].driver = record.driver;
       devices_[record.device].port = record.port;
       devices_[record.device].session = factory->make_session(*sink, record.options);
@@ -175,18 +188,18 @@ Expected<void> SessionHost::apply(const FeedRecord& record) {
     case FeedRecord::Kind::kCommand:
       if (record.command.kind == core::StreamCommand::Kind::kSeed) {
         for (const std::string& name : record.streams) {
-          if (auto it = by_name_.find(name); it != by_name_.end()) {
+          const auto [first, last] = by_name_.equal_range(name);
+          for (auto it = first; it != last; ++it) {
             timelines_[it->second].resume_at(record.seed.t);
             sink_.on_seed(it->second, record.seed);
-          } else if (pending_seeds_.size() < 4096) {
-            pending_seeds_[name] = record.seed;
           }
+          if (first == last && pending_seeds_.size() < 4096) pending_seeds_[name] = record.seed;
         }
         return {};
       }
       for (const std::string& name : record.streams) {
-        auto it = by_name_.find(name);
-        if (it != by_name_.end()) sink_.on_command(it->second, record.command);
+        const auto [first, last] = by_name_.equal_range(name);
+        for (auto it = first; it != last; ++it) sink_.on_command(it->second, record.command);
       }
       return {};
     case FeedRecord::Kind::kDeviceRemoved:
@@ -206,7 +219,7 @@ Expected<void> SessionHost::apply(const FeedRecord& record) {
       return {};
     case FeedRecord::Kind::kStream:
       if (decoded_.size() <= record.device) decoded_.resize(record.device + 1, SIZE_MAX);
-      decoded_[record.device] = register_stream(record.stream_info);
+      decoded_[record.device] = register_stream(record.stream_info, kDecodedFeed);
       return {};
     case FeedRecord::Kind::kSample:
       if (record.device < decoded_.size() && decoded_[record.device] != SIZE_MAX)

@@ -97,11 +97,17 @@ class SessionHost {
   std::vector<DecodedDevice> devices_;
   std::vector<std::unique_ptr<DeviceSink>> device_sinks_;
   std::vector<StreamTimeline> timelines_;  // by global stream index
-  std::map<std::string, std::size_t> by_name_;
+  // Name → global stream. Several devices can announce one name (two devices reporting the same id,
+  // none named in the configuration): as live, where each device has its own pipeline, each device
+  // then gets a stream of its own under that name (owners_), and a command or seed for the name goes
+  // to all of them. A device's streams keep their global ids across its sessions.
+  std::multimap<std::string, std::size_t> by_name_;
+  std::vector<std::size_t> owners_;  // by global stream: the device that announced it (kDecodedFeed: a feed's kStream)
   std::map<std::string, core::StreamSeed> pending_seeds_;  // stream_state of a stream not announced yet
   std::vector<std::string> names_;
   std::vector<std::size_t> decoded_;  // a feed's kStream number → global stream (decoded feeds)
-  std::size_t register_stream(const core::StreamInfo& info);
+  static constexpr std::size_t kDecodedFeed = SIZE_MAX;
+  std::size_t register_stream(const core::StreamInfo& info, std::size_t owner);
 };
 
 }  // namespace gaitd::offline
