@@ -48,6 +48,7 @@ struct MethodEstimate {
   Vec3 noise_axes = Vec3::Zero();  // m, the same per global axis (x, y, z)
   double ofi_fc = 0.0;      // Hz (OFI only)
   bool ofi_blended = false; // OFI: direct/reverse blend used on the axis
+  bool operator==(const MethodEstimate&) const = default;
 };
 
 // Gait mode: the stride a segment is (HUMAN_MOTION.md §5), from the primary method's displacement.
@@ -61,6 +62,7 @@ struct StrideResult {
   double speed = 0.0;      // m/s, length / time
   std::uint32_t bout = 0;    // 1-based per stream
   std::uint32_t number = 0;  // 1-based within the bout
+  bool operator==(const StrideResult&) const = default;
 };
 
 struct SegmentResult {
@@ -86,6 +88,7 @@ struct SegmentResult {
   StrideResult stride;
   HostTime host_start;         // t_start and t_end on the host clock (core/timing/clock_map.hpp)
   HostTime host_end;
+  bool operator==(const SegmentResult&) const = default;  // exactly (NaN ≠ NaN)
 };
 
 // Gait mode: a bout of walking ended (standing longer than gait.bout_gap_s, or the device was lost).
@@ -103,6 +106,7 @@ struct BoutResult {
   double speed = 0.0;           // m/s, distance / time of the valid strides
   HostTime host_start;          // t_start and t_end on the host clock
   HostTime host_end;
+  bool operator==(const BoutResult&) const = default;
 };
 
 // The component of a global-frame vector along a result's axis (x, y, z, or its travel direction).

@@ -331,6 +331,7 @@ std::optional<std::uint64_t> StreamPipeline::feed_calibration(const CalibratedSa
 }
 
 void StreamPipeline::finish_calibration(const OrientationResult& orientation, double t, EventSink& sink) {
+  forget_ahead();
   const bool first = !calibrated_;
   orientation_ = orientation;
   const double floor = std::max(info_.accel.resolution / std::sqrt(12.0), 1e-4);
@@ -543,6 +544,7 @@ void StreamPipeline::rest_update(std::uint64_t index, std::size_t window) {
 }
 
 void StreamPipeline::add_to_bias(const Vec3& w) {
+  forget_ahead();  // a stride computed ahead used the bias before this sample
   bias_sum_ += w;
   bias_weight_ += 1.0;
   bias_ = bias_sum_ / bias_weight_;
@@ -614,12 +616,14 @@ void StreamPipeline::advance_gait(std::uint64_t index, const Vec3& acc, EventSin
       sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kDiscarded, rc.t, clock_.map(rc.t)});
       break;
     case SegmentEvent::kNone:
+      if (const auto shape = gait_->ending()) prepare_stride(*shape);
       break;
   }
   if (gait_->bout_ended()) end_bout(sink);
 }
 
 void StreamPipeline::process_command(const StreamCommand& command, EventSink& sink) {
+  forget_ahead();  // a calibration, a lost device or a seed changes what a stride's close computes
   switch (command.kind) {
     case StreamCommand::Kind::kMark:
       if (segmenter_) segmenter_->mark(last_t_);
@@ -685,6 +689,7 @@ StreamSeed StreamPipeline::snapshot() const {
 }
 
 void StreamPipeline::seed(const StreamSeed& seed, EventSink& sink) {
+  forget_ahead();
   if (!seed.calibrated) return;
   // What the samples before the seed built is not the live state: start segmentation afresh.
   segmenter_.reset();
@@ -729,7 +734,8 @@ void StreamPipeline::seed(const StreamSeed& seed, EventSink& sink) {
   }
 }
 
-bool StreamPipeline::recompute(const ClosedSegment& segment, SegmentResult& result, SegmentInput& input) {
+bool StreamPipeline::recompute(const ClosedSegment& segment, SegmentResult& result, SegmentInput& input,
+                               CloseEffects& effects) {
   const std::uint64_t first = segment.first_index;
   const std::size_t n_samples = segment.samples;
   const std::uint64_t oldest = next_index_ > ring_.size() ? next_index_ - ring_.size() : 0;
@@ -828,16 +834,28 @@ bool StreamPipeline::recompute(const ClosedSegment& segment, SegmentResult& resu
   input.context.after_mean = attitude->after_mean;
   input.rotation = attitude->start.toRotationMatrix();
   gravity_ = attitude->gravity;
-  if (attitude->acc_bias_estimated) acc_bias_ = attitude->acc_bias;
-  // The real-time attitude takes the same correction, so the next segment starts from it.
+  if (attitude->acc_bias_estimated) effects.acc_bias = attitude->acc_bias;
+  // The real-time attitude takes the same correction when the segment is published, so the next
+  // segment starts from it.
   const std::size_t last = n_samples + after - 1;
-  attitude_ = (attitude->last * slot(first + last).q.conjugate() * attitude_).normalized();
-  levelled_ = attitude_;  // the segment's end rest levelled it
+  effects.correction = attitude->last * slot(first + last).q.conjugate();
   return true;
 }
 
-void StreamPipeline::handle_closed(const ClosedSegment& segment, EventSink& sink) {
-  SegmentResult result;
+void StreamPipeline::apply(const CloseEffects& effects) {
+  if (effects.acc_bias) acc_bias_ = *effects.acc_bias;
+  if (effects.correction) {
+    attitude_ = (*effects.correction * attitude_).normalized();
+    levelled_ = attitude_;  // the segment's end rest levelled it
+  }
+}
+
+// Every result of a closed segment, without publishing it or changing what the next samples see (the
+// real-time attitude's correction and the accelerometer bias go to `effects`). False when there is
+// nothing to publish. `sink` receives the OFI cut-off search's result; without one (a stride computed
+// ahead) a segment that would run the search is not computed (false).
+bool StreamPipeline::compute_segment(const ClosedSegment& segment, SegmentResult& result, SegmentInput& input,
+                                     CloseEffects& effects, EventSink* sink) {
   result.stream = id_;
   result.segment = segment_number_;
   result.t_start = segment.t_start;
@@ -851,18 +869,12 @@ void StreamPipeline::handle_closed(const ClosedSegment& segment, EventSink& sink
   // Counts converted with default (not device-read) parameters: the intrinsic calibration is nominal.
   if (counts_ && !info_.accel_cal.from_device) result.quality |= kQualityUncalibrated;
 
-  SegmentInput input;
   gravity_ = orientation_.gravity;
   if (gyro_path_ || gait_) {
-    if (!recompute(segment, result, input)) {
+    if (!recompute(segment, result, input, effects)) {
       // The samples are not all in the ring (cannot happen with its size) or not usable: publish what
       // the real-time path saw, flagged, rather than nothing.
-      if (segment.acc.size() < 2) {
-        ++counters_.discarded;
-        sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kDiscarded, segment.t_end,
-                                   clock_.map(segment.t_end)});
-        return;
-      }
+      if (segment.acc.size() < 2) return false;
       input.acc = segment.acc;
       input.rest_window = segment.rest_window;
       input.context = segment.context;
@@ -892,6 +904,7 @@ void StreamPipeline::handle_closed(const ClosedSegment& segment, EventSink& sink
 
   const bool trustworthy = (result.quality & kInvalidatingFlags) == 0;
   if (ofi_search_pending_ && trustworthy && config_.methods.contains(Method::kOfi) && input.acc.size() >= 3) {
+    if (sink == nullptr) return false;  // ahead: the search is left to the closing sample
     // The search runs on one global axis: the configured one, or for `travel` the horizontal axis the
     // segment moved along most.
     Axis search_axis = config_.axis;
@@ -918,13 +931,36 @@ void StreamPipeline::handle_closed(const ClosedSegment& segment, EventSink& sink
       cal.ok = true;
       cal.ofi_fc = search->fc;
       cal.ofi_closed = search->closed;
-      sink.emit(cal);
+      sink->emit(cal);
     }
   }
 
   estimate_segment(input, result);
+  if (gait_) fill_stride(input, result);
+  return true;
+}
+
+void StreamPipeline::handle_closed(const ClosedSegment& segment, EventSink& sink) {
+  SegmentResult result;
+  SegmentInput input;
+  CloseEffects effects;
+  if (ahead_matches(segment)) {
+    // Computed on an earlier sample from the same samples and state (prepare_stride()).
+    result = ahead_.result;
+    input = ahead_.input;
+    effects = ahead_.effects;
+    last_params_ = ahead_.params;
+    ++counters_.computed_ahead;
+  } else if (!compute_segment(segment, result, input, effects, &sink)) {
+    ahead_.tried = false;
+    ++counters_.discarded;
+    sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kDiscarded, segment.t_end,
+                               clock_.map(segment.t_end)});
+    return;
+  }
+  ahead_.tried = false;
+  apply(effects);
   if (gait_) {
-    fill_stride(input, result);
     // A weight shift or a shuffle while standing is not a stride.
     if (result.stride.present && result.stride.length < config_.gait.min_stride_m &&
         (result.quality & kQualityDeviceLost) == 0) {
@@ -956,6 +992,51 @@ void StreamPipeline::handle_closed(const ClosedSegment& segment, EventSink& sink
   if (observer_) observer_(result, input.acc, last_params_);
   sink.emit(result);
   sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kClosed, result.t_end, result.host_end});
+}
+
+namespace {
+
+bool same_shape(const ClosedSegment& a, const ClosedSegment& b) {
+  return a.samples == b.samples && a.first_index == b.first_index && a.t_start == b.t_start && a.t_end == b.t_end &&
+         a.quality == b.quality && a.lost_samples == b.lost_samples && a.rest_window == b.rest_window &&
+         a.context.before == b.context.before && a.context.after == b.context.after && a.acc.empty() && b.acc.empty();
+}
+
+}  // namespace
+
+// Gait mode: once a stance has had its first non-still sample, the stride it closes is known
+// (GaitSegmenter::ending()) and every sample of it and of its rest after is in the ring — the close
+// comes min_swing_s later, when the stance has surely ended. Its results are computed now, with
+// compute_segment() on the same state, and only published by the closing sample (whose DISTANCE a
+// client waits for: a gyro-path stride costs ~60 µs to compute). Computed once per shape; forgotten
+// when a state the computation reads changes (the gyro bias at a still sample, a command, a
+// calibration) or the stance resumes with another shape.
+void StreamPipeline::prepare_stride(const ClosedSegment& shape) {
+  if (!compute_ahead_) return;
+  if (ahead_.tried && ahead_.segment == segment_number_ && same_shape(ahead_.shape, shape)) return;
+  ahead_.tried = true;
+  ahead_.ready = false;
+  ahead_.segment = segment_number_;
+  ahead_.shape = shape;
+  ahead_.result = SegmentResult{};
+  ahead_.input = SegmentInput{};
+  ahead_.effects = CloseEffects{};
+  if (!compute_segment(shape, ahead_.result, ahead_.input, ahead_.effects, nullptr)) return;
+  ahead_.params = last_params_;
+  ahead_.ready = true;
+}
+
+bool StreamPipeline::ahead_matches(const ClosedSegment& segment) const {
+  if (!ahead_.tried || !ahead_.ready || ahead_.segment != segment_number_ || !same_shape(ahead_.shape, segment))
+    return false;
+  // recompute() takes the rest context the ring still holds: the same now as then.
+  const std::uint64_t oldest = next_index_ > ring_.size() ? next_index_ - ring_.size() : 0;
+  const std::uint64_t first = segment.first_index;
+  if (first < oldest || first + segment.samples > next_index_) return false;
+  const std::size_t before = std::min<std::size_t>(segment.context.before, static_cast<std::size_t>(first - oldest));
+  const std::size_t after = std::min<std::size_t>(segment.context.after,
+                                                  static_cast<std::size_t>(next_index_ - first - segment.samples));
+  return before == ahead_.input.context.before && after == ahead_.input.context.after;
 }
 
 EstimatorParams StreamPipeline::segment_params(std::size_t rest_window, const RestContext& context) const {

@@ -51,6 +51,7 @@ struct StreamCounters {
   std::uint64_t calibrations = 0;
   std::uint64_t calibration_refusals = 0;  // windows not at rest
   std::uint64_t bouts = 0;                 // BOUT events emitted (gait mode)
+  std::uint64_t computed_ahead = 0;        // closes whose results were computed before their closing sample
 };
 
 class StreamPipeline {
@@ -95,6 +96,14 @@ class StreamPipeline {
   // half of margin_s + 10 ms ahead of a close); always in the fixed, marks and gait modes, whose
   // segments close on a sample nobody can foresee; never before the orientation calibration.
   bool closing_soon() const;
+  // Gait mode computes a stride's results on the first sample that knows its shape and publishes them
+  // on the closing sample (prepare_stride()); off, every close is computed on its closing sample. The
+  // results are the same either way (test_human_motion checks it); the switch is for that check and
+  // for the benchmarks' A/B.
+  void set_compute_ahead(bool on) {
+    compute_ahead_ = on;
+    forget_ahead();
+  }
 
  private:
   // What the ring keeps of every sample.
@@ -134,11 +143,23 @@ class StreamPipeline {
   // drawn towards a trusted magnetometer's.
   void rest_update(std::uint64_t index, std::size_t window);
   void add_to_bias(const Vec3& w);
+  // What publishing a segment does to the real-time path: the attitude takes the end rest's
+  // correction, the accelerometer bias the segment's estimate of it.
+  struct CloseEffects {
+    std::optional<Quat> correction;
+    std::optional<Vec3> acc_bias;
+  };
   void handle_closed(const ClosedSegment& segment, EventSink& sink);
+  bool compute_segment(const ClosedSegment& segment, SegmentResult& result, SegmentInput& input,
+                       CloseEffects& effects, EventSink* sink);
+  void apply(const CloseEffects& effects);
+  void prepare_stride(const ClosedSegment& shape);
+  bool ahead_matches(const ClosedSegment& segment) const;
+  void forget_ahead() { ahead_.tried = ahead_.ready = false; }
   // Recomputes the closed segment's motion acceleration from the ring (gyro path, gait mode) into
   // seg_acc_; adds the quality flags only the raw samples show. False when it cannot (then the
   // segment is published flagged no_gyro with the real-time acceleration, if any).
-  bool recompute(const ClosedSegment& segment, SegmentResult& result, SegmentInput& input);
+  bool recompute(const ClosedSegment& segment, SegmentResult& result, SegmentInput& input, CloseEffects& effects);
   void estimate_segment(const SegmentInput& input, SegmentResult& result);
   void fill_stride(const SegmentInput& input, SegmentResult& result);
   void end_bout(EventSink& sink);
@@ -220,6 +241,19 @@ class StreamPipeline {
   std::vector<Vec3> seg_f_, seg_w_, seg_m_, seg_acc_, profile_;
   std::vector<std::uint8_t> seg_bits_;
   std::vector<Quat> seg_q_;
+
+  // Gait mode: a stride computed ahead of its closing sample (prepare_stride()), for `shape`.
+  struct AheadStride {
+    bool tried = false;  // for shape and segment (ready: and computed)
+    bool ready = false;
+    std::uint32_t segment = 0;
+    ClosedSegment shape;
+    SegmentResult result;
+    SegmentInput input;
+    CloseEffects effects;
+    EstimatorParams params;
+  } ahead_;
+  bool compute_ahead_ = true;
 
   // Gait mode: the bout in progress.
   struct Bout {

@@ -40,43 +40,67 @@ void GaitSegmenter::open_at(std::uint64_t first, std::size_t stance_in, std::siz
   bout_open_ = true;
 }
 
+ClosedSegment GaitSegmenter::shape_at(std::uint64_t last, double t_last, std::size_t stance_in, std::size_t after,
+                                     std::uint32_t quality) const {
+  ClosedSegment shape;
+  shape.samples = static_cast<std::size_t>(last - first_ + 1);
+  shape.first_index = first_;
+  shape.t_start = t_first_;
+  shape.t_end = t_last;
+  shape.quality = quality;
+  shape.rest_window = std::max<std::size_t>(1, std::min({stance_in_start_, stance_in, shape.samples}));
+  shape.context.before = context_before_;
+  shape.context.after = after;
+  return shape;
+}
+
 SegmentEvent GaitSegmenter::close_at(std::uint64_t last, double t_last, std::size_t stance_in, std::size_t after,
                                      std::uint32_t quality) {
   open_ = false;
-  closed_.acc = {};
-  closed_.samples = static_cast<std::size_t>(last - first_ + 1);
-  closed_.first_index = first_;
-  closed_.t_start = t_first_;
-  closed_.t_end = t_last;
-  closed_.quality = quality;
-  closed_.lost_samples = 0;
-  closed_.rest_window = std::max<std::size_t>(1, std::min({stance_in_start_, stance_in, closed_.samples}));
-  closed_.context = RestContext{};
-  closed_.context.before = context_before_;
-  closed_.context.after = after;
+  closed_ = shape_at(last, t_last, stance_in, after, quality);
   return SegmentEvent::kClosed;
+}
+
+std::optional<GaitSegmenter::StanceSpan> GaitSegmenter::stance_span() const {
+  const std::size_t length = static_cast<std::size_t>(last_still_ - stance_start_ + 1);
+  if (length < min_stance_n_) return std::nullopt;  // too short: part of the swing
+  // The stance's reference span: its core (still within the gyro's noise) if it has one, else the run.
+  StanceSpan s;
+  s.start = has_core_ ? core_first_ : stance_start_;
+  s.end = has_core_ ? core_last_ : last_still_;
+  const auto span = static_cast<std::size_t>(s.end - s.start + 1);
+  // Its middle, or half_max_n_ from each end of a long one (whose close already happened).
+  const bool long_stance = span > 2 * half_max_n_ + 1;
+  s.mid_close = long_stance ? s.start + half_max_n_ : s.start + (span - 1) / 2;
+  s.mid_open = long_stance ? s.end - half_max_n_ : s.mid_close;
+  return s;
+}
+
+ClosedSegment GaitSegmenter::stride_to(const StanceSpan& s) const {
+  const auto in_end = static_cast<std::size_t>(s.mid_close - s.start + 1);
+  const auto after = std::min<std::size_t>(static_cast<std::size_t>(s.end - s.mid_close), half_max_n_);
+  return shape_at(s.mid_close, time_of(s.mid_close), in_end, after, 0);
+}
+
+std::optional<ClosedSegment> GaitSegmenter::ending() const {
+  if (!usable_ || !open_ || stance_closed_stride_ || !stance_open_ || nonstill_ == 0) return std::nullopt;
+  const auto span = stance_span();
+  if (!span) return std::nullopt;
+  return stride_to(*span);
 }
 
 SegmentEvent GaitSegmenter::end_stance() {
   stance_open_ = false;
-  const std::size_t length = static_cast<std::size_t>(last_still_ - stance_start_ + 1);
-  if (length < min_stance_n_) return SegmentEvent::kNone;  // too short: part of the swing
-  // The stance's reference span: its core (still within the gyro's noise) if it has one, else the run.
-  const std::uint64_t start = has_core_ ? core_first_ : stance_start_;
-  const std::uint64_t end = has_core_ ? core_last_ : last_still_;
-  const auto span = static_cast<std::size_t>(end - start + 1);
-  // Its middle, or half_max_n_ from each end of a long one (whose close already happened).
-  const bool long_stance = span > 2 * half_max_n_ + 1;
-  const std::uint64_t mid_close = long_stance ? start + half_max_n_ : start + (span - 1) / 2;
-  const std::uint64_t mid_open = long_stance ? end - half_max_n_ : mid_close;
+  const auto span = stance_span();
+  if (!span) return SegmentEvent::kNone;
   SegmentEvent event = SegmentEvent::kNone;
   if (open_ && !stance_closed_stride_) {
-    const auto in_end = static_cast<std::size_t>(mid_close - start + 1);
-    const auto after = std::min<std::size_t>(static_cast<std::size_t>(end - mid_close), half_max_n_);
-    event = close_at(mid_close, time_of(mid_close), in_end, after, 0);
+    open_ = false;
+    closed_ = stride_to(*span);
+    event = SegmentEvent::kClosed;
   }
-  open_at(mid_open, static_cast<std::size_t>(end - mid_open + 1),
-          std::min<std::size_t>(static_cast<std::size_t>(mid_open - start), half_max_n_));
+  open_at(span->mid_open, static_cast<std::size_t>(span->end - span->mid_open + 1),
+          std::min<std::size_t>(static_cast<std::size_t>(span->mid_open - span->start), half_max_n_));
   if (event == SegmentEvent::kClosed) {
     opened_pending_ = true;
     return event;

@@ -17,6 +17,7 @@
 // (lost samples) ends a stance. Quality flags set here: too_long, device_lost; the caller, which has the
 // samples, adds gap and saturated for exactly the stride's span.
 #include <cstdint>
+#include <optional>
 
 #include "core/config.hpp"
 #include "core/segment/segmenter.hpp"
@@ -58,6 +59,11 @@ class GaitSegmenter {
     nonstill_ = 0;
   }
   bool in_segment() const { return open_; }
+  // The stride the current stance closes if it has ended: from the stance's first non-still sample on
+  // (its last still sample is then known, unless it resumes) until the close, which is the same as
+  // long as nothing else changes. The caller computes the stride's results ahead with it, so that the
+  // closing sample has only to publish them.
+  std::optional<ClosedSegment> ending() const;
   // The last push() ended a bout (a stance reached bout_gap_s after at least one stride of the bout).
   bool bout_ended() const { return bout_ended_; }
   // The device was lost: an open stride is closed with device_lost (kClosed), an open bout ends.
@@ -70,6 +76,14 @@ class GaitSegmenter {
   std::size_t still_run() const { return stance_open_ && nonstill_ == 0 ? still_run_ : 0; }
 
  private:
+  // The reference span of the stance that ends at last_still_, its middle(s); nullopt if too short.
+  struct StanceSpan {
+    std::uint64_t start = 0, end = 0, mid_close = 0, mid_open = 0;
+  };
+  std::optional<StanceSpan> stance_span() const;
+  ClosedSegment stride_to(const StanceSpan& span) const;  // the open stride, closed at the span's middle
+  ClosedSegment shape_at(std::uint64_t last, double t_last, std::size_t stance_in, std::size_t after,
+                         std::uint32_t quality) const;
   void open_at(std::uint64_t first, std::size_t stance_in, std::size_t before);
   SegmentEvent close_at(std::uint64_t last, double t_last, std::size_t stance_in, std::size_t after,
                         std::uint32_t quality);

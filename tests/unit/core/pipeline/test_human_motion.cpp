@@ -41,10 +41,13 @@ Simulated simulate(const std::string& spec, double fs, std::uint64_t seed, doubl
   return {std::move(imu.info), std::move(imu.samples), scenario.strokes()};
 }
 
-Collect run(const Simulated& sim, const PipelineConfig& config) {
+Collect run(const Simulated& sim, const PipelineConfig& config, bool compute_ahead = true,
+            std::uint64_t* computed_ahead = nullptr) {
   auto pipeline = std::move(StreamPipeline::create(0, sim.info, config).value());
+  pipeline->set_compute_ahead(compute_ahead);
   Collect sink;
   for (const RawSample& s : sim.samples) pipeline->process_sample(s, sink);
+  if (computed_ahead != nullptr) *computed_ahead = pipeline->counters().computed_ahead;
   return sink;
 }
 
@@ -135,6 +138,44 @@ TEST(HumanMotion, FootWalkingOneSegmentPerStride) {
                   worst_turn / kDeg,
                   static_cast<std::size_t>(std::count_if(out.results.begin(), out.results.end(),
                                                          [](const SegmentResult& r) { return r.valid; })));
+    }
+  }
+}
+
+// A stride's results are computed on the first sample after its stance that knows the stride's shape
+// and published by the closing sample (StreamPipeline::prepare_stride()): they must be exactly those
+// the closing sample computes itself — on both attitude paths, with the gyro bias, the accelerometer
+// bias and the attitude's correction carried from stride to stride.
+TEST(HumanMotion, StridesComputedAheadAreTheClosingSamplesOwn) {
+  for (const AttitudeSource source : {AttitudeSource::kAuto, AttitudeSource::kAccelerometer}) {
+    PipelineConfig config;
+    config.segmentation.mode = SegmentationMode::kGait;
+    config.axis = Axis::kTravel;
+    config.attitude.source = source;
+    for (double fs : {100.0, 200.0, 400.0}) {
+      for (std::uint64_t seed : {1u, 2u}) {
+        SCOPED_TRACE(testing::Message() << "walk:foot at " << fs << " Hz, seed " << seed
+                                        << (source == AttitudeSource::kAuto ? ", gyro" : ", accelerometer only"));
+        const Simulated sim = simulate("walk:foot", fs, seed, 4.0);
+        std::uint64_t ahead = 0;
+        const Collect with = run(sim, config, true, &ahead);
+        const Collect without = run(sim, config, false);
+        ASSERT_GE(with.results.size(), sim.strokes.size() / 2);
+        // Every close but those that searched OFI's cut-off (one per stream, or each until one was
+        // trustworthy on the accelerometer-only path, whose strides are flagged) or were not ended by a
+        // stance (the bouts' ends).
+        EXPECT_GE(ahead + with.bouts.size() + 1, with.results.size() / 2);
+        if (source == AttitudeSource::kAuto) {
+          EXPECT_GE(ahead + with.bouts.size() + 1, with.results.size());
+        }
+        ASSERT_EQ(with.results.size(), without.results.size());
+        for (std::size_t i = 0; i < with.results.size(); ++i)
+          EXPECT_TRUE(with.results[i] == without.results[i]) << "stride " << with.results[i].segment;
+        EXPECT_TRUE(with.bouts == without.bouts);
+        EXPECT_EQ(with.discarded, without.discarded);
+        std::printf("%zu strides, %llu computed ahead, %zu bouts\n", with.results.size(),
+                    static_cast<unsigned long long>(ahead), with.bouts.size());
+      }
     }
   }
 }
