@@ -584,12 +584,11 @@ void StreamPipeline::advance_gait(std::uint64_t index, const Vec3& acc, EventSin
                     ((rc.w - bias_).cwiseAbs().array() <=
                      (config_.segmentation.still_sigma * gyro_sigma_).cwiseMax(config_.gait.core_rate).array())
                         .all();
-  if (still && gyro_path_ && deep_still(rc)) {
-    add_to_bias(rc.w);
-    still_->set_bias(bias_);
-    // Levelling needs the newest sample of the window still too (the window runs W/2 ahead of c).
-    if (deep_still(r) && index >= still_->window()) rest_update(index, still_->window());
-  }
+  // A still sample's rate measures the gyro bias (taken in below, after the stride this sample may
+  // close: its results, computed ahead, used the bias before this sample).
+  const bool bias_sample = still && gyro_path_ && deep_still(rc);
+  // Levelling needs the newest sample of the window still too (the window runs W/2 ahead of c).
+  if (bias_sample && deep_still(r) && index >= still_->window()) rest_update(index, still_->window());
   GaitSample g;
   g.index = c;
   g.t = rc.t;
@@ -597,7 +596,8 @@ void StreamPipeline::advance_gait(std::uint64_t index, const Vec3& acc, EventSin
   g.core = core;
   g.lost_before = rc.lost_before;
   g.saturated = (rc.bits & kRingSaturated) != 0;
-  switch (gait_->push(g)) {
+  const SegmentEvent event = gait_->push(g);
+  switch (event) {
     case SegmentEvent::kOpened:
       ++segment_number_;
       sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kOpened, slot(gait_->first_index()).t,
@@ -616,9 +616,14 @@ void StreamPipeline::advance_gait(std::uint64_t index, const Vec3& acc, EventSin
       sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kDiscarded, rc.t, clock_.map(rc.t)});
       break;
     case SegmentEvent::kNone:
-      if (const auto shape = gait_->ending()) prepare_stride(*shape);
       break;
   }
+  if (bias_sample) {
+    add_to_bias(rc.w);
+    still_->set_bias(bias_);
+  }
+  if (event == SegmentEvent::kNone)
+    if (const auto shape = gait_->ending()) prepare_stride(*shape);
   if (gait_->bout_ended()) end_bout(sink);
 }
 

@@ -83,7 +83,15 @@ ClosedSegment GaitSegmenter::stride_to(const StanceSpan& s) const {
 }
 
 std::optional<ClosedSegment> GaitSegmenter::ending() const {
-  if (!usable_ || !open_ || stance_closed_stride_ || !stance_open_ || nonstill_ == 0) return std::nullopt;
+  if (!usable_ || !open_ || stance_closed_stride_ || !stance_open_) return std::nullopt;
+  if (nonstill_ == 0) {
+    // Still standing: once the reference span holds 2·half_max_n_ + 1 samples, the stride ends at its
+    // start + half_max_n_ with half_max_n_ samples of rest after, whether the stance ends now
+    // (end_stance()) or goes on (the standing close, on the next still sample).
+    const std::uint64_t start = has_core_ ? core_first_ : stance_start_;
+    const auto span = static_cast<std::size_t>((has_core_ ? core_last_ : last_still_) - start + 1);
+    if (span < 2 * half_max_n_ + 1) return std::nullopt;
+  }
   const auto span = stance_span();
   if (!span) return std::nullopt;
   return stride_to(*span);

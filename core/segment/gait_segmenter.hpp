@@ -60,9 +60,9 @@ class GaitSegmenter {
   }
   bool in_segment() const { return open_; }
   // The stride the current stance closes if it has ended: from the stance's first non-still sample on
-  // (its last still sample is then known, unless it resumes) until the close, which is the same as
-  // long as nothing else changes. The caller computes the stride's results ahead with it, so that the
-  // closing sample has only to publish them.
+  // (its last still sample is then known, unless it resumes), or one sample before a standing close,
+  // until the close, which is the same as long as nothing else changes. The caller computes the
+  // stride's results ahead with it, so that the closing sample has only to publish them.
   std::optional<ClosedSegment> ending() const;
   // The last push() ended a bout (a stance reached bout_gap_s after at least one stride of the bout).
   bool bout_ended() const { return bout_ended_; }

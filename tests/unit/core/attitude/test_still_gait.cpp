@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -159,6 +160,55 @@ TEST(GaitSegmenter, BlipsDoNotSplitAStanceAndMissedStancesAreTooLong) {
   EXPECT_EQ(quality[0], 0u);
   EXPECT_EQ(quality[1], 0u);
   EXPECT_EQ(quality[2], kQualityTooLong);
+}
+
+// ending() says on an earlier sample what each stance's close will be (StreamPipeline computes the
+// stride then): strides, a blip inside a stance, standing (the standing close), a core inside a stance.
+TEST(GaitSegmenter, EndingForetellsEachStanceClose) {
+  GaitConfig config;
+  GaitSegmenter g(config, 100.0);
+  std::uint64_t index = 0;
+  std::optional<ClosedSegment> foretold;
+  std::uint64_t foretold_at = 0;
+  int closes = 0;
+  auto add = [&](bool still, std::size_t n, bool core = false) {
+    for (std::size_t k = 0; k < n; ++k, ++index) {
+      GaitSample s{index, index * 0.01, still, core, 0, false};
+      if (g.push(s) == SegmentEvent::kClosed) {
+        ++closes;
+        SCOPED_TRACE(testing::Message() << "close at sample " << index);
+        ASSERT_TRUE(foretold.has_value());
+        EXPECT_LT(foretold_at, index);
+        const ClosedSegment& c = g.closed();
+        EXPECT_EQ(foretold->first_index, c.first_index);
+        EXPECT_EQ(foretold->samples, c.samples);
+        EXPECT_EQ(foretold->t_start, c.t_start);
+        EXPECT_EQ(foretold->t_end, c.t_end);
+        EXPECT_EQ(foretold->rest_window, c.rest_window);
+        EXPECT_EQ(foretold->context.before, c.context.before);
+        EXPECT_EQ(foretold->context.after, c.context.after);
+        EXPECT_EQ(foretold->quality, c.quality);
+        foretold.reset();
+      } else if (auto e = g.ending()) {
+        foretold = e;
+        foretold_at = index;
+      }
+    }
+  };
+  add(true, 40);
+  add(false, 80);
+  add(true, 12);
+  add(false, 3);  // a blip: the stance goes on, the close moves
+  add(true, 12);
+  add(false, 80);
+  add(true, 5);
+  add(true, 10, true);  // the stance's core: the stride ends in it
+  add(true, 5);
+  add(false, 80);
+  add(true, 400);  // standing: the stride closes 0.25 s into it
+  add(false, 50);
+  EXPECT_EQ(closes, 3);
+  EXPECT_FALSE(g.ending().has_value());
 }
 
 TEST(GaitSegmenter, ALostDeviceClosesTheStride) {

@@ -161,13 +161,9 @@ TEST(HumanMotion, StridesComputedAheadAreTheClosingSamplesOwn) {
         const Collect with = run(sim, config, true, &ahead);
         const Collect without = run(sim, config, false);
         ASSERT_GE(with.results.size(), sim.strokes.size() / 2);
-        // Every close but those that searched OFI's cut-off (one per stream, or each until one was
-        // trustworthy on the accelerometer-only path, whose strides are flagged) or were not ended by a
-        // stance (the bouts' ends).
-        EXPECT_GE(ahead + with.bouts.size() + 1, with.results.size() / 2);
-        if (source == AttitudeSource::kAuto) {
-          EXPECT_GE(ahead + with.bouts.size() + 1, with.results.size());
-        }
+        // Every close but the one that searched OFI's cut-off (the stream's first trustworthy stride; on
+        // the accelerometer-only path, whose strides are flagged, none does).
+        EXPECT_GE(ahead + 1, with.results.size());
         ASSERT_EQ(with.results.size(), without.results.size());
         for (std::size_t i = 0; i < with.results.size(); ++i)
           EXPECT_TRUE(with.results[i] == without.results[i]) << "stride " << with.results[i].segment;
