@@ -111,7 +111,8 @@ BENCHMARK(BM_PipelinePerSample)->ArgsProduct({{0, 1, 2}, {0, 1}})->Unit(benchmar
 // process_sample() call closes a segment, and reports that call's CPU time (the thread's CPU clock)
 // as the iteration's manual time. The first close of a pass is left out: on a stream's first
 // segment the pipeline also searches OFI's cut-off, once per stream.
-void time_closes(benchmark::State& state, const Stream& stream, const PipelineConfig& config, bool gyro) {
+void time_closes(benchmark::State& state, const Stream& stream, const PipelineConfig& config, bool gyro,
+                 bool compute_ahead = true) {
   std::unique_ptr<StreamPipeline> pipeline;
   std::size_t next = stream.samples.size();
   CountSegments sink;
@@ -126,6 +127,7 @@ void time_closes(benchmark::State& state, const Stream& stream, const PipelineCo
           return;
         }
         pipeline = std::move(StreamPipeline::create(0, stream.info, config).value());
+        pipeline->set_compute_ahead(compute_ahead);
         sink = CountSegments{};
         next = 0;
       }
@@ -178,13 +180,16 @@ BENCHMARK(BM_SegmentClose)
     ->Unit(benchmark::kMicrosecond);
 
 // A gait-mode close, at the walk's own stride length (≈ 1 s at 200 Hz, the daemon's simulated MTi).
+// Arguments: the path (0 = accelerometer only, 1 = gyro), and whether the stride is computed ahead of
+// its closing sample (1, the default) or on it (0).
 void BM_StrideClose(benchmark::State& state) {
-  const bool gyro = state.range(0) != 0;
+  const bool gyro = state.range(0) != 0, ahead = state.range(1) != 0;
   static const Stream stream = simulate("walk", 200.0, 60.0);
-  time_closes(state, stream, config_for(true, gyro), gyro);
-  state.SetLabel(gyro ? "gait, gyro path" : "gait, accelerometer only");
+  time_closes(state, stream, config_for(true, gyro), gyro, ahead);
+  state.SetLabel(std::string(gyro ? "gait, gyro path" : "gait, accelerometer only") +
+                 (ahead ? ", computed ahead" : ", computed on the closing sample"));
 }
-BENCHMARK(BM_StrideClose)->Arg(0)->Arg(1)->UseManualTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_StrideClose)->ArgsProduct({{0, 1}, {0, 1}})->UseManualTime()->Unit(benchmark::kMicrosecond);
 
 // reconstruct_segment() alone: N samples of a segment that pitches by up to 30° and back while it
 // turns by 90°, with 0.5 s of rest context either side (256 samples at 512 Hz).
