@@ -1,5 +1,6 @@
 target_sources(gaitd_core PRIVATE
   estimators.cpp
+  impact.cpp
   noise.cpp
   ofi_search.cpp
 )

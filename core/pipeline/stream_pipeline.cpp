@@ -408,6 +408,7 @@ void StreamPipeline::allocate_recompute() {
   seg_m_.assign(longest, Vec3::Zero());
   seg_acc_.assign(longest, Vec3::Zero());
   seg_bits_.assign(longest, 0);
+  seg_clip_.assign(longest, 0);
   seg_q_.assign(longest, Quat::Identity());
 }
 
@@ -770,7 +771,8 @@ bool StreamPipeline::recompute(const ClosedSegment& segment, SegmentResult& resu
         result.quality |= kQualityGap;
         result.lost_samples += r.lost_before;
       }
-      run = (r.bits & kRingSaturated) != 0 ? run + 1 : 0;
+      seg_clip_[k] = (r.bits & kRingSaturated) != 0 ? 1 : 0;
+      run = seg_clip_[k] != 0 ? run + 1 : 0;
       longest = std::max(longest, run);
     }
     if (longest > 0)
@@ -876,7 +878,15 @@ bool StreamPipeline::compute_segment(const ClosedSegment& segment, SegmentResult
 
   gravity_ = orientation_.gravity;
   if (gyro_path_ || gait_) {
-    if (!recompute(segment, result, input, effects)) {
+    const bool recomputed = recompute(segment, result, input, effects);
+    if (recomputed && gait_ && (result.quality & kQualityImpactClipped) != 0) {
+      // The clipped heel strike's lost velocity, put back where it was lost (docs/METHODS.md
+      // "Clipped impacts"): every method then integrates the repaired samples.
+      (void)restore_clipped_velocity(std::span<Vec3>(seg_acc_.data(), input.acc.size()),
+                                     std::span<const std::uint8_t>(seg_clip_.data(), input.acc.size()), fs_,
+                                     input.rest_window, input.context);
+    }
+    if (!recomputed) {
       // The samples are not all in the ring (cannot happen with its size) or not usable: publish what
       // the real-time path saw, flagged, rather than nothing.
       if (segment.acc.size() < 2) return false;

@@ -25,6 +25,7 @@
 #include "core/calibration/orientation.hpp"
 #include "core/config.hpp"
 #include "core/estimate/estimators.hpp"
+#include "core/estimate/impact.hpp"
 #include "core/estimate/noise.hpp"
 #include "core/pipeline/events.hpp"
 #include "core/pipeline/stream_seed.hpp"
@@ -240,6 +241,7 @@ class StreamPipeline {
   std::vector<double> seg_t_;
   std::vector<Vec3> seg_f_, seg_w_, seg_m_, seg_acc_, profile_;
   std::vector<std::uint8_t> seg_bits_;
+  std::vector<std::uint8_t> seg_clip_;  // gait: the stride's clipped samples
   std::vector<Quat> seg_q_;
 
   // Gait mode: a stride computed ahead of its closing sample (prepare_stride()), for `shape`.

@@ -406,7 +406,8 @@ const auto kSettings = std::to_array<Setting>({
      .member = number<&P::gait, &Gait::max_clip_s>(),
      .range = {0.0, 10.0},
      .unit = "s",
-     .meaning = "clipped runs no longer than this are a heel strike's impact (`impact_clipped`, informative)"},
+     .meaning = "clipped runs no longer than this are a heel strike's impact (`impact_clipped`, informative; its "
+                "lost velocity is put back at the clipped samples)"},
 });
 
 constexpr std::array<std::string_view, 6> kTables = {"pipeline",       "pipeline.segmentation", "pipeline.ofi",

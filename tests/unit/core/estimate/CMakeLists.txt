@@ -9,4 +9,5 @@ gaitd_test(test_estimate_noise_monte_carlo SOURCES test_noise_monte_carlo.cpp LI
            TIMEOUT 1200)
 gaitd_test(test_estimate_ofi_search SOURCES test_ofi_search.cpp LIBS gaitd_core LABELS unit)
 gaitd_test(test_estimate_allocation SOURCES test_estimator_allocation.cpp LIBS gaitd_core gaitd_test_counting_new LABELS unit)
+gaitd_test(test_estimate_impact SOURCES test_impact.cpp LIBS gaitd_core LABELS unit)
 gaitd_test(test_estimate_attitude_noise SOURCES test_attitude_noise.cpp LIBS gaitd_core LABELS unit)

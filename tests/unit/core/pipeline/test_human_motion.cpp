@@ -118,7 +118,7 @@ TEST(HumanMotion, FootWalkingOneSegmentPerStride) {
       const Simulated sim = simulate("walk:foot", fs, seed, 4.0);
       const Collect out = run(sim, config);
       EXPECT_EQ(out.results.size(), sim.strokes.size()) << "segments";
-      double len2 = 0.0, worst_turn = 0.0;
+      double len2 = 0.0, worst_turn = 0.0, vertical_sum = 0.0, vertical2 = 0.0, worst_vertical = 0.0;
       int n = 0;
       for (const sim::Stroke& stroke : sim.strokes) {
         const SegmentResult* r = covering(out.results, stroke);
@@ -126,16 +126,28 @@ TEST(HumanMotion, FootWalkingOneSegmentPerStride) {
         ASSERT_TRUE(r->stride.present);
         const double rel = (r->stride.length - stroke.distance) / stroke.distance;
         len2 += rel * rel;
+        const double dz = r->stride.vertical - stroke.displacement.z();
+        vertical_sum += dz;
+        vertical2 += dz * dz;
+        worst_vertical = std::max(worst_vertical, std::abs(dz));
         worst_turn = std::max(worst_turn, std::abs(std::remainder(r->stride.turn - stroke.heading_change, 2 * std::numbers::pi)));
         ++n;
       }
       const double rms = std::sqrt(len2 / n);
       EXPECT_LE(rms, 0.02);
       EXPECT_LE(worst_turn, 3 * kDeg);
+      // Level ground: every heel strike clips the ±16 g accelerometer (impact_clipped); its lost velocity
+      // put back at the clipped samples, the vertical stays within centimetres (spread over the stride
+      // as MSI does, it was +2.7 cm on average and up to +7 cm).
+      const double vertical_mean = vertical_sum / n, vertical_rms = std::sqrt(vertical2 / n);
+      EXPECT_LE(std::abs(vertical_mean), 0.012);
+      EXPECT_LE(vertical_rms, 0.015);
+      EXPECT_LE(worst_vertical, 0.045);
       EXPECT_EQ(out.bouts.size(), 3u);
-      std::printf("walk:foot %3.0f Hz seed %llu: %zu strides for %zu, length RMS %.2f %%, worst turn %.2f°, %zu valid\n",
+      std::printf("walk:foot %3.0f Hz seed %llu: %zu strides for %zu, length RMS %.2f %%, worst turn %.2f°, "
+                  "vertical mean %+.1f mm RMS %.1f mm worst %.1f mm, %zu valid\n",
                   fs, static_cast<unsigned long long>(seed), out.results.size(), sim.strokes.size(), rms * 100,
-                  worst_turn / kDeg,
+                  worst_turn / kDeg, vertical_mean * 1e3, vertical_rms * 1e3, worst_vertical * 1e3,
                   static_cast<std::size_t>(std::count_if(out.results.begin(), out.results.end(),
                                                          [](const SegmentResult& r) { return r.valid; })));
     }
