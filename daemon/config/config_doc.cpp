@@ -8,10 +8,10 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "daemon/config/settings.hpp"
@@ -26,8 +26,18 @@ struct Result {
   std::vector<std::string> problems;  // tables that differ, markers that are missing or unknown
 };
 
+// The table a marker line names ("<!-- generated: [TABLE] from daemon/config/settings.cpp -->"), or "".
+// (Plain string tests: GCC 12's <regex> trips -Wmaybe-uninitialized in the sanitizer builds.)
+std::string marked_table(std::string_view line) {
+  constexpr std::string_view kHead = "<!-- generated: [", kTail = "] from daemon/config/settings.cpp -->";
+  if (!line.starts_with(kHead) || !line.ends_with(kTail) || line.size() <= kHead.size() + kTail.size()) return {};
+  const std::string_view table = line.substr(kHead.size(), line.size() - kHead.size() - kTail.size());
+  const bool plain =
+      std::all_of(table.begin(), table.end(), [](char c) { return (c >= 'a' && c <= 'z') || c == '_' || c == '.'; });
+  return plain ? std::string(table) : std::string();
+}
+
 Result regenerate(const std::string& document) {
-  static const std::regex kMarker(R"(^<!-- generated: \[([a-z_.]+)\] from daemon/config/settings\.cpp -->$)");
   Result result;
   std::set<std::string> marked;
   std::istringstream in(document);
@@ -36,9 +46,8 @@ Result regenerate(const std::string& document) {
   while (std::getline(in, line)) lines.push_back(line);
   for (std::size_t i = 0; i < lines.size(); ++i) {
     result.text += lines[i] + "\n";
-    std::smatch m;
-    if (!std::regex_match(lines[i], m, kMarker)) continue;
-    const std::string table = m[1];
+    const std::string table = marked_table(lines[i]);
+    if (table.empty()) continue;
     std::string committed;
     while (i + 1 < lines.size() && lines[i + 1].starts_with("|")) committed += lines[++i] + "\n";
     const bool known = std::find(pipeline_tables().begin(), pipeline_tables().end(), table) != pipeline_tables().end();
