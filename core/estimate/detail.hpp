@@ -1,5 +1,6 @@
 #pragma once
 // Shared by estimators.cpp, noise.cpp and ofi_search.cpp; not part of the public interface.
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <span>
@@ -29,6 +30,14 @@ Expected<void> validate(Method method, std::size_t n, const EstimatorParams& par
 
 // The filter for (fc, fs), rebuilt only when the key changes.
 Expected<void> ensure_filter(RestPaddedFilter& cache, double fc, double fs);
+
+// The means of the two rest windows (RestWindows below) of the segment a, per axis: its first and last
+// `rest` samples (1 ≤ rest ≤ a.size()), each pooled with the rest context on its side (DDI's a_s and
+// a_e; OFI's padding levels; the clipped-impact repair's drift).
+struct RestLevels {
+  std::array<double, 3> start{}, end{};
+};
+RestLevels rest_levels(std::span<const Vec3> a, std::size_t rest, const RestContext& context);
 
 // The two rest windows of DDI and OFI (METHODS.md, DDI), in sample indices of the segment (a[0] is
 // index 0; context samples before it are negative): the start window is the rest_context.before

@@ -81,6 +81,25 @@ Expected<void> ensure_filter(RestPaddedFilter& cache, double fc, double fs) {
   return {};
 }
 
+RestLevels rest_levels(std::span<const Vec3> a, std::size_t rest, const RestContext& context) {
+  RestLevels m;
+  const std::size_t n = a.size();
+  for (std::size_t k = 0; k < rest; ++k)
+    for (std::size_t l = 0; l < 3; ++l) m.start[l] += a[k].coeff(static_cast<Eigen::Index>(l));
+  for (std::size_t k = n - rest; k < n; ++k)
+    for (std::size_t l = 0; l < 3; ++l) m.end[l] += a[k].coeff(static_cast<Eigen::Index>(l));
+  const auto p = static_cast<double>(context.before), q = static_cast<double>(context.after);
+  for (std::size_t l = 0; l < 3; ++l) {
+    const auto i = static_cast<Eigen::Index>(l);
+    // A mean times its count: the sum of the context samples, without the samples themselves.
+    if (context.before > 0) m.start[l] += p * context.before_mean[i];
+    if (context.after > 0) m.end[l] += q * context.after_mean[i];
+    m.start[l] /= static_cast<double>(rest) + p;
+    m.end[l] /= static_cast<double>(rest) + q;
+  }
+  return m;
+}
+
 }  // namespace detail
 
 namespace {
@@ -165,28 +184,8 @@ Lanes run_msi(const Segment& s) {
       [](std::size_t, std::size_t, double v) { return v; });
 }
 
-// The means of the two rest windows (detail::RestWindows): the segment's first and last `rest`
-// samples, each pooled with the rest context on its side.
-struct RestLevels {
-  Lanes start{}, end{};
-};
-
-RestLevels rest_levels(const Segment& s, std::size_t rest, const RestContext& context) {
-  RestLevels m;
-  for (std::size_t k = 0; k < rest; ++k)
-    for (std::size_t l = 0; l < kLanes; ++l) m.start[l] += s.at(k, l);
-  for (std::size_t k = s.n - rest; k < s.n; ++k)
-    for (std::size_t l = 0; l < kLanes; ++l) m.end[l] += s.at(k, l);
-  const auto p = static_cast<double>(context.before), q = static_cast<double>(context.after);
-  for (std::size_t l = 0; l < kLanes; ++l) {
-    const auto i = static_cast<Eigen::Index>(l);
-    // A mean times its count: the sum of the context samples, without the samples themselves.
-    if (context.before > 0) m.start[l] += p * context.before_mean[i];
-    if (context.after > 0) m.end[l] += q * context.after_mean[i];
-    m.start[l] /= static_cast<double>(rest) + p;
-    m.end[l] /= static_cast<double>(rest) + q;
-  }
-  return m;
+detail::RestLevels rest_levels(const Segment& s, std::size_t rest, const RestContext& context) {
+  return detail::rest_levels(std::span<const Vec3>(s.a, s.n), rest, context);
 }
 
 // DDI: remove the linear acceleration drift through the two rest-window means (placed at the
@@ -194,7 +193,7 @@ RestLevels rest_levels(const Segment& s, std::size_t rest, const RestContext& co
 // over the segment's final rest window.
 template <bool kProfile>
 Lanes run_ddi(const Segment& s, std::size_t rest, const RestContext& context, double* v_buf) {
-  const RestLevels levels = rest_levels(s, rest, context);
+  const detail::RestLevels levels = rest_levels(s, rest, context);
   const Lanes& a_s = levels.start;
   const Lanes& a_e = levels.end;
   const detail::RestWindows windows = detail::rest_windows(s.n, rest, context);
@@ -240,7 +239,7 @@ Lanes run_ofi(const Segment& s, const EstimatorParams& p, EstimatorWorkspace& ws
   double* af = buf.lanes_a;
   double* v = buf.lanes_b;
   const std::size_t n = s.n;
-  const RestLevels levels = rest_levels(s, p.rest_window, p.rest_context);
+  const detail::RestLevels levels = rest_levels(s, p.rest_window, p.rest_context);
   rest_padded_filtfilt<kLanes>(
       ws.ofi_filter_, n, levels.start, levels.end, [&](std::size_t k, std::size_t l) { return s.at(k, l); }, af);
 

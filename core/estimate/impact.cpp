@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/estimate/detail.hpp"
+#include "core/numeric/scan.hpp"
 
 namespace gaitd::core {
 
@@ -15,28 +16,18 @@ Vec3 restore_clipped_velocity(std::span<Vec3> acc, std::span<const std::uint8_t>
   for (std::size_t k = 1; k + 1 < n; ++k) m += clipped[k] != 0 ? 1 : 0;
   if (m == 0) return Vec3::Zero();
   const double h = 1.0 / fs;
-  // DDI's drift line (METHODS.md DDI): the two rest windows' means, pooled with the context, placed
-  // at the windows' mean times.
+  // DDI's drift line (METHODS.md DDI) and the velocity the stride ends with beyond it: I(a − drift)[N−1].
   const std::size_t rest = std::clamp<std::size_t>(rest_window, 1, n);
-  Vec3 a_s = Vec3::Zero(), a_e = Vec3::Zero();
-  for (std::size_t k = 0; k < rest; ++k) {
-    a_s += acc[k];
-    a_e += acc[n - rest + k];
-  }
-  const auto p = static_cast<double>(context.before), q = static_cast<double>(context.after);
-  if (context.before > 0) a_s += p * context.before_mean;
-  if (context.after > 0) a_e += q * context.after_mean;
-  a_s /= static_cast<double>(rest) + p;
-  a_e /= static_cast<double>(rest) + q;
+  const detail::RestLevels levels = detail::rest_levels(acc, rest, context);
   const detail::RestWindows windows = detail::rest_windows(n, rest, context);
-  auto corrected = [&](std::size_t k) -> Vec3 { return acc[k] - (a_s + (a_e - a_s) * windows.ramp(k)); };
-  // The velocity the stride ends with beyond that drift: I(a − drift)[N−1].
-  Vec3 v = Vec3::Zero(), previous = corrected(0);
-  for (std::size_t k = 1; k < n; ++k) {
-    const Vec3 current = corrected(k);
-    v += 0.5 * h * (previous + current);
-    previous = current;
-  }
+  const auto end = scan::trapezoid<3>(
+      n, h,
+      [&](std::size_t k, std::size_t l) {
+        const double drift = levels.start[l] + (levels.end[l] - levels.start[l]) * windows.ramp(k);
+        return acc[k].coeff(static_cast<Eigen::Index>(l)) - drift;
+      },
+      [](std::size_t, std::size_t, double) {});
+  const Vec3 v(end[0], end[1], end[2]);
   if (!v.allFinite()) return Vec3::Zero();
   // An interior sample's addition c enters the trapezoid sum as h·c: m shares of −v/(m·h) cancel it.
   const Vec3 share = -v / (static_cast<double>(m) * h);

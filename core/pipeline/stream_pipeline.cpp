@@ -744,11 +744,9 @@ bool StreamPipeline::recompute(const ClosedSegment& segment, SegmentResult& resu
                                CloseEffects& effects) {
   const std::uint64_t first = segment.first_index;
   const std::size_t n_samples = segment.samples;
-  const std::uint64_t oldest = next_index_ > ring_.size() ? next_index_ - ring_.size() : 0;
-  if (n_samples < 2 || first < oldest || first + n_samples > next_index_) return false;
-  const std::size_t before = std::min<std::size_t>(segment.context.before, static_cast<std::size_t>(first - oldest));
-  const std::size_t after =
-      std::min<std::size_t>(segment.context.after, static_cast<std::size_t>(next_index_ - first - n_samples));
+  const auto held = ring_context(segment);
+  if (n_samples < 2 || !held) return false;
+  const std::size_t before = held->before, after = held->after;
   const std::size_t total = before + n_samples + after;
   if (total > seg_t_.size()) return false;
   for (std::size_t k = 0; k < total; ++k) {
@@ -959,21 +957,22 @@ void StreamPipeline::handle_closed(const ClosedSegment& segment, EventSink& sink
   SegmentResult result;
   SegmentInput input;
   CloseEffects effects;
-  if (ahead_matches(segment)) {
+  const bool ahead = ahead_matches(segment);
+  if (ahead) {
     // Computed on an earlier sample from the same samples and state (prepare_stride()).
     result = ahead_.result;
     input = ahead_.input;
     effects = ahead_.effects;
     last_params_ = ahead_.params;
     ++counters_.computed_ahead;
-  } else if (!compute_segment(segment, result, input, effects, &sink)) {
-    ahead_.tried = false;
+  }
+  forget_ahead();  // used, or of another shape
+  if (!ahead && !compute_segment(segment, result, input, effects, &sink)) {
     ++counters_.discarded;
     sink.emit(SegmentEventInfo{id_, segment_number_, SegmentState::kDiscarded, segment.t_end,
                                clock_.map(segment.t_end)});
     return;
   }
-  ahead_.tried = false;
   apply(effects);
   if (gait_) {
     // A weight shift or a shuffle while standing is not a stride.
@@ -1045,13 +1044,17 @@ bool StreamPipeline::ahead_matches(const ClosedSegment& segment) const {
   if (!ahead_.tried || !ahead_.ready || ahead_.segment != segment_number_ || !same_shape(ahead_.shape, segment))
     return false;
   // recompute() takes the rest context the ring still holds: the same now as then.
+  const auto held = ring_context(segment);
+  return held && held->before == ahead_.input.context.before && held->after == ahead_.input.context.after;
+}
+
+std::optional<StreamPipeline::RingContext> StreamPipeline::ring_context(const ClosedSegment& segment) const {
   const std::uint64_t oldest = next_index_ > ring_.size() ? next_index_ - ring_.size() : 0;
   const std::uint64_t first = segment.first_index;
-  if (first < oldest || first + segment.samples > next_index_) return false;
-  const std::size_t before = std::min<std::size_t>(segment.context.before, static_cast<std::size_t>(first - oldest));
-  const std::size_t after = std::min<std::size_t>(segment.context.after,
-                                                  static_cast<std::size_t>(next_index_ - first - segment.samples));
-  return before == ahead_.input.context.before && after == ahead_.input.context.after;
+  if (first < oldest || first + segment.samples > next_index_) return std::nullopt;
+  return RingContext{
+      std::min<std::size_t>(segment.context.before, static_cast<std::size_t>(first - oldest)),
+      std::min<std::size_t>(segment.context.after, static_cast<std::size_t>(next_index_ - first - segment.samples))};
 }
 
 EstimatorParams StreamPipeline::segment_params(std::size_t rest_window, const RestContext& context) const {

@@ -156,6 +156,11 @@ class StreamPipeline {
   void apply(const CloseEffects& effects);
   void prepare_stride(const ClosedSegment& shape);
   bool ahead_matches(const ClosedSegment& segment) const;
+  // The rest context of a segment that the ring still holds (nullopt: its samples are not all there).
+  struct RingContext {
+    std::size_t before = 0, after = 0;
+  };
+  std::optional<RingContext> ring_context(const ClosedSegment& segment) const;
   void forget_ahead() { ahead_.tried = ahead_.ready = false; }
   // Recomputes the closed segment's motion acceleration from the ring (gyro path, gait mode) into
   // seg_acc_; adds the quality flags only the raw samples show. False when it cannot (then the
